@@ -1,0 +1,2 @@
+//! The `voltrack` command-line tool.
+fn main() {}

@@ -1,0 +1,172 @@
+//! Vertex pairs, their tracked points, and the joint locators they drive.
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+
+use crate::mesh::SurfaceLocation;
+
+/// Where a calibrated point starts on a given frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Anchor {
+    /// Vertex `i` (0-based, file order) of that frame's mesh.
+    Vertex(u32),
+    /// A position, snapped to the closest surface point of that frame's mesh.
+    Point(Vec3),
+}
+
+/// Which of a pair's two points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PairSide {
+    /// The first point of the pair.
+    A,
+    /// The second point of the pair.
+    B,
+}
+
+impl PairSide {
+    /// Both sides, in output order.
+    pub const BOTH: [PairSide; 2] = [PairSide::A, PairSide::B];
+
+    /// `"a"` or `"b"`, as written in the outputs.
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            PairSide::A => "a",
+            PairSide::B => "b",
+        }
+    }
+}
+
+/// One tracked surface point and its kinematic state.
+///
+/// The Snap stage writes `current` (and `location`, `snap_distance`); the
+/// Project stage updates the finite differences and writes `projected`, the
+/// prediction the next frame snaps from.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackedPoint {
+    /// Position on the current frame's surface, c(t).
+    pub current: Vec3,
+    /// Position on the previous frame's surface, c(t−1).
+    pub previous: Vec3,
+    /// Prediction for the next frame, p(t+1).
+    pub projected: Vec3,
+    /// v(t) = c(t) − c(t−1).
+    pub velocity: Vec3,
+    /// v(t−1).
+    pub previous_velocity: Vec3,
+    /// Distance from the snap's query point to the surface point, in mesh units.
+    pub snap_distance: f32,
+    /// Where `current` lies on the current frame's mesh, once snapped.
+    pub location: Option<SurfaceLocation>,
+}
+
+impl TrackedPoint {
+    /// a(t) = v(t) − v(t−1).
+    #[must_use]
+    pub fn acceleration(&self) -> Vec3 {
+        self.velocity - self.previous_velocity
+    }
+}
+
+/// The two points picked on either side of a joint.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct PointPair {
+    /// Point `a`.
+    pub a: TrackedPoint,
+    /// Point `b`.
+    pub b: TrackedPoint,
+}
+
+impl PointPair {
+    /// One side of the pair.
+    #[must_use]
+    pub fn get(&self, side: PairSide) -> &TrackedPoint {
+        match side {
+            PairSide::A => &self.a,
+            PairSide::B => &self.b,
+        }
+    }
+
+    /// One side of the pair, mutably.
+    pub fn get_mut(&mut self, side: PairSide) -> &mut TrackedPoint {
+        match side {
+            PairSide::A => &mut self.a,
+            PairSide::B => &mut self.b,
+        }
+    }
+
+    /// The midpoint of the two current positions, component by component.
+    #[must_use]
+    pub fn midpoint(&self) -> Vec3 {
+        (self.a.current + self.b.current) * 0.5
+    }
+}
+
+/// How a pair's points start: anchors on frame 0 and, optionally, on frame 1
+/// (used when frame 1 has another topology than frame 0).
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct PairCalibration {
+    /// Anchors `[a, b]` on frame 0.
+    pub frame0: [Anchor; 2],
+    /// Anchors `[a, b]` on frame 1, if given.
+    pub frame1: Option<[Anchor; 2]>,
+}
+
+/// A joint centre estimated from one or more pairs.
+#[derive(Component, Debug, Clone, PartialEq)]
+pub struct JointLocator {
+    /// The joint's name, unique in a pipeline.
+    pub name: String,
+    /// The current estimate of the joint centre.
+    pub position: Vec3,
+}
+
+/// Relates a pair to the joint it locates.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+#[relationship(relationship_target = JointPairs)]
+pub struct PairOf(pub Entity);
+
+/// The pairs that locate a joint, kept up to date by bevy.
+#[derive(Component, Debug, Default, PartialEq, Eq)]
+#[relationship_target(relationship = PairOf)]
+pub struct JointPairs(Vec<Entity>);
+
+impl JointPairs {
+    /// The pair entities.
+    #[must_use]
+    pub fn pairs(&self) -> &[Entity] {
+        &self.0
+    }
+}
+
+/// One recorded joint position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointKeyframe {
+    /// Frame index.
+    pub frame: usize,
+    /// Frame time in seconds.
+    pub time_s: f64,
+    /// Joint centre.
+    pub position: Vec3,
+}
+
+/// A joint's trajectory, one keyframe per tracked frame.
+#[derive(Component, Debug, Clone, Default, PartialEq)]
+pub struct Keyframes(pub Vec<JointKeyframe>);
+
+/// One recorded state of a pair's two points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairKeyframe {
+    /// Frame index.
+    pub frame: usize,
+    /// Frame time in seconds.
+    pub time_s: f64,
+    /// Positions of points `a` and `b`.
+    pub positions: [Vec3; 2],
+    /// Snap distances of points `a` and `b`, in mesh units.
+    pub snap_distances: [f32; 2],
+}
+
+/// A pair's trajectory, one keyframe per tracked frame.
+#[derive(Component, Debug, Clone, Default, PartialEq)]
+pub struct PairKeyframes(pub Vec<PairKeyframe>);

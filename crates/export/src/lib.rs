@@ -1,0 +1,1 @@
+//! voltrack-export (in progress)

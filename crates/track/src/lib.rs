@@ -1,0 +1,1 @@
+//! voltrack-track (in progress)

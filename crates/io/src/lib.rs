@@ -1,13 +1,40 @@
 //! Mesh-sequence sources for voltrack, and the Load stage.
 //!
-//! Every format implements [`FrameSource`]; the Load stage only sees that trait.
+//! Every format implements [`FrameSource`]; the Load stage ([`LoadPlugin`])
+//! only sees that trait, so adding a format means implementing it.
+//!
+//! ```
+//! use voltrack_io::{FrameSource, ObjSequence, write_obj};
+//! use glam::Vec3;
+//!
+//! let dir = tempfile::tempdir()?;
+//! let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+//! for i in 0..3 {
+//!     write_obj(&dir.path().join(format!("frame_{i}.obj")), &tri, &[[0, 1, 2]])?;
+//! }
+//! let mut frames = ObjSequence::open(dir.path(), 30.0)?;
+//! let first = frames.next_frame().unwrap()?;
+//! assert_eq!(first.triangles, vec![[0, 1, 2]]);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
+mod atomic;
+pub mod calibration;
 mod error;
+mod load;
+pub mod obj;
+mod prefetch;
+pub mod sequence;
 mod source;
 mod topology;
 mod validate;
 
+pub use atomic::write_atomically;
+pub use calibration::{AnchorSpec, Calibration, JointCalibration};
 pub use error::IoError;
+pub use load::{FrameFeed, LoadPlugin, load_next_frame};
+pub use obj::{ObjSequence, read_obj, write_obj};
+pub use prefetch::Prefetch;
 pub use source::FrameSource;
 pub use topology::TopologyTracker;
 pub use validate::validate_frame;

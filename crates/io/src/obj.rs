@@ -1,0 +1,274 @@
+//! Wavefront OBJ frames: reading (positions and faces) and writing.
+//!
+//! Only `v` and `f` records matter to tracking; texture coordinates, normals,
+//! groups and materials are skipped. Vertices keep their file order, so a
+//! calibration's `Vertex(i)` is the i-th `v` line, and polygons are split into
+//! triangle fans.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use voltrack_core::MeshFrame;
+
+use crate::sequence::list_frames;
+use crate::{FrameSource, IoError, TopologyTracker, validate_frame};
+
+/// Positions and triangles parsed from one OBJ file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ObjMesh {
+    /// Vertices in file order.
+    pub positions: Vec<Vec3>,
+    /// Triangles (polygons fan-triangulated), 0-based.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Parses OBJ text; `path` is used in errors only.
+pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<ObjMesh, IoError> {
+    let mut mesh = ObjMesh::default();
+    let mut polygon: Vec<u32> = Vec::with_capacity(8);
+    for (line_index, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line_no = line_index + 1;
+        let err = |message: String| IoError::Parse {
+            path: path.to_owned(),
+            line: Some(line_no),
+            message,
+        };
+        let line =
+            std::str::from_utf8(raw).map_err(|_| err("the line is not valid UTF-8".into()))?;
+        let line = line.split('#').next().unwrap_or("").trim();
+        let mut fields = line.split_ascii_whitespace();
+        match fields.next() {
+            Some("v") => {
+                let mut xyz = [0.0f32; 3];
+                for (axis, slot) in ["x", "y", "z"].iter().zip(&mut xyz) {
+                    let text = fields
+                        .next()
+                        .ok_or_else(|| err(format!("vertex has no {axis} coordinate")))?;
+                    *slot = text.parse().map_err(|_| {
+                        err(format!("vertex {axis} coordinate `{text}` is not a number"))
+                    })?;
+                }
+                mesh.positions.push(Vec3::from(xyz));
+            }
+            Some("f") => {
+                polygon.clear();
+                let count = mesh.positions.len() as i64;
+                for corner in fields {
+                    let text = corner.split('/').next().unwrap_or("");
+                    let index: i64 = text
+                        .parse()
+                        .map_err(|_| err(format!("face index `{corner}` is not an integer")))?;
+                    // OBJ indices are 1-based; negative ones count back from the last vertex.
+                    let resolved = match index {
+                        i if i > 0 => i - 1,
+                        i if i < 0 => count + i,
+                        _ => {
+                            return Err(err(
+                                "face index 0 is invalid (OBJ indices start at 1)".into()
+                            ));
+                        }
+                    };
+                    if resolved < 0 || resolved >= count {
+                        return Err(err(format!(
+                            "face index {index} refers to a vertex that does not exist ({count} vertices so far)"
+                        )));
+                    }
+                    polygon.push(resolved as u32);
+                }
+                if polygon.len() < 3 {
+                    return Err(err(format!(
+                        "face has {} corners; at least 3 are needed",
+                        polygon.len()
+                    )));
+                }
+                for k in 1..polygon.len() - 1 {
+                    mesh.triangles
+                        .push([polygon[0], polygon[k], polygon[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(mesh)
+}
+
+/// Reads one OBJ file.
+pub fn read_obj(path: &Path) -> Result<ObjMesh, IoError> {
+    let bytes = std::fs::read(path).map_err(|source| IoError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_obj(&bytes, path)
+}
+
+/// OBJ text for a mesh, with coordinates at full `f32` precision (they read back bit for bit).
+#[must_use]
+pub fn obj_string(positions: &[Vec3], triangles: &[[u32; 3]]) -> String {
+    let mut out = String::with_capacity(positions.len() * 36 + triangles.len() * 24);
+    for p in positions {
+        let _ = writeln!(out, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for [a, b, c] in triangles {
+        let _ = writeln!(out, "f {} {} {}", a + 1, b + 1, c + 1);
+    }
+    out
+}
+
+/// Writes a mesh as OBJ (to a temporary name, then renamed).
+pub fn write_obj(path: &Path, positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<(), IoError> {
+    crate::atomic::write_atomically(path, obj_string(positions, triangles).as_bytes())
+}
+
+/// A folder or glob of OBJ files, one frame each, in natural order.
+#[derive(Debug)]
+pub struct ObjSequence {
+    files: Vec<PathBuf>,
+    next: usize,
+    fps: f64,
+    topology: TopologyTracker,
+    failed: bool,
+}
+
+impl ObjSequence {
+    /// Lists the frames of `input` (a folder, a glob such as `take/f_*.obj`, or one file).
+    /// Frame `i` is at time `i / fps` seconds.
+    pub fn open(input: &Path, fps: f64) -> Result<Self, IoError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(IoError::NoFrames {
+                input: input.display().to_string(),
+                message: format!("the frame rate must be positive, not {fps}"),
+            });
+        }
+        Ok(Self {
+            files: list_frames(input, &["obj"])?,
+            next: 0,
+            fps,
+            topology: TopologyTracker::default(),
+            failed: false,
+        })
+    }
+
+    /// The files, in frame order.
+    #[must_use]
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    fn read(&mut self, index: usize) -> Result<MeshFrame, IoError> {
+        let path = &self.files[index];
+        let mesh = read_obj(path)?;
+        let frame = MeshFrame {
+            topology: self.topology.key_for(mesh.positions.len(), &mesh.triangles),
+            positions: mesh.positions,
+            triangles: mesh.triangles,
+            frame_index: index,
+            time_s: index as f64 / self.fps,
+            origin: path.display().to_string(),
+        };
+        validate_frame(&frame)?;
+        Ok(frame)
+    }
+}
+
+impl FrameSource for ObjSequence {
+    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
+        if self.failed || self.next >= self.files.len() {
+            return None;
+        }
+        let index = self.next;
+        self.next += 1;
+        let frame = self.read(index);
+        self.failed = frame.is_err();
+        Some(frame)
+    }
+
+    fn frame_count_hint(&self) -> Option<usize> {
+        Some(self.files.len())
+    }
+
+    fn describe(&self) -> String {
+        let dir = self
+            .files
+            .first()
+            .and_then(|f| f.parent())
+            .map(|d| d.display().to_string())
+            .unwrap_or_default();
+        format!("{} OBJ files in {dir}", self.files.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<ObjMesh, IoError> {
+        parse_obj(text.as_bytes(), Path::new("t.obj"))
+    }
+
+    #[test]
+    fn reads_vertices_in_file_order_and_fans_polygons() {
+        let m = parse(
+            "# quad\nv 0 0 0\nv 1 0 0\nvt 0 0\nv 1 1 0\nv 0 1 0 # trailing\nvn 0 0 1\ng side\nf 1/1/1 2//1 3 4\nf -1 -2 -3\n",
+        )
+        .unwrap();
+        assert_eq!(m.positions.len(), 4);
+        assert_eq!(m.positions[2], Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [3, 2, 1]]);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let e = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.obj:4: face index 7 refers to a vertex that does not exist (3 vertices so far)"
+        );
+        let e = parse("v 0 zero 0\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.obj:1: vertex y coordinate `zero` is not a number"
+        );
+        let e = parse("v 0 0 0\nf 1 1\n").unwrap_err();
+        assert!(e.to_string().contains("t.obj:2: face has 2 corners"));
+    }
+
+    #[test]
+    fn writing_round_trips_bit_for_bit() {
+        let positions = vec![Vec3::new(0.1, -2.5e-7, 1.0 / 3.0), Vec3::ONE, Vec3::X];
+        let triangles = vec![[0, 1, 2]];
+        let m = parse(&obj_string(&positions, &triangles)).unwrap();
+        assert_eq!(m.positions, positions);
+        assert_eq!(m.triangles, triangles);
+    }
+
+    #[test]
+    fn sequence_keys_topology_and_times() {
+        let dir = tempfile::tempdir().unwrap();
+        let tri = [[0u32, 1, 2]];
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z];
+        write_obj(&dir.path().join("f_0.obj"), &p[..3], &tri).unwrap();
+        write_obj(&dir.path().join("f_1.obj"), &p[..3], &tri).unwrap();
+        write_obj(&dir.path().join("f_2.obj"), &p, &[[0, 1, 3]]).unwrap();
+        let mut seq = ObjSequence::open(dir.path(), 25.0).unwrap();
+        let frames: Vec<_> = std::iter::from_fn(|| seq.next_frame())
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(frames.len(), 3);
+        assert_eq!(frames[0].topology, frames[1].topology);
+        assert_ne!(frames[1].topology, frames[2].topology);
+        assert_eq!(frames[2].time_s, 2.0 / 25.0);
+        assert!(frames[2].origin.ends_with("f_2.obj"));
+    }
+
+    #[test]
+    fn a_frame_without_triangles_is_an_error_naming_the_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.obj"), "v 0 0 0\n").unwrap();
+        let mut seq = ObjSequence::open(dir.path(), 30.0).unwrap();
+        let e = seq.next_frame().unwrap().unwrap_err();
+        assert!(e.to_string().starts_with("frame 0 ("), "{e}");
+        assert!(e.to_string().ends_with("the mesh has no triangles"), "{e}");
+        assert!(seq.next_frame().is_none());
+    }
+}

@@ -39,6 +39,7 @@ pub mod messages;
 pub mod pipeline;
 pub mod resources;
 pub mod stages;
+pub mod timings;
 pub mod tracking;
 
 pub use mesh::{Mesh, MeshFrame, SurfaceLocation, TopologyKey};
@@ -46,6 +47,7 @@ pub use messages::TopologyChanged;
 pub use pipeline::{FrameLabel, Pipeline, PipelineError, Reporter, Step, TrackFrame, TrackPlugin};
 pub use resources::{SequenceClock, TrackSettings};
 pub use stages::TrackSystems;
+pub use timings::StageTimings;
 pub use tracking::{
     Anchor, JointKeyframe, JointLocator, JointPairs, Keyframes, PairCalibration, PairKeyframe,
     PairKeyframes, PairOf, PairSide, PointPair, TrackedPoint,
@@ -56,7 +58,7 @@ pub mod prelude {
     pub use crate::{
         Anchor, JointKeyframe, JointLocator, JointPairs, Keyframes, Mesh, MeshFrame,
         PairCalibration, PairKeyframe, PairKeyframes, PairOf, PairSide, Pipeline, PipelineError,
-        PointPair, Reporter, SequenceClock, Step, SurfaceLocation, TopologyChanged, TopologyKey,
+        PointPair, Reporter, SequenceClock, StageTimings, Step, SurfaceLocation, TopologyChanged, TopologyKey,
         TrackPlugin, TrackSettings, TrackSystems, TrackedPoint,
     };
 }

@@ -1,6 +1,8 @@
 //! The pipeline: a world, the frame schedule, an error handler and the run loop.
 
 use std::cell::RefCell;
+#[cfg(test)]
+use std::time::Duration;
 
 use bevy_ecs::error::{BevyError, ErrorContext, FallbackErrorHandler};
 use bevy_ecs::message::{MessageRegistry, message_update_system};
@@ -13,6 +15,7 @@ use bevy_ecs::system::ScheduleSystem;
 use crate::messages::TopologyChanged;
 use crate::resources::{SequenceClock, TrackSettings};
 use crate::stages::TrackSystems;
+use crate::timings::{StageTimings, lap_system, start_frame_timer};
 
 /// The schedule that runs once per frame.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
@@ -119,7 +122,14 @@ fn record_error(error: BevyError, context: ErrorContext) {
     FIRST_ERROR.with(|slot| {
         let mut slot = slot.borrow_mut();
         if slot.is_none() {
-            *slot = Some((context.name().to_string(), error.to_string()));
+            let name = context.name().to_string();
+            // `voltrack_spatial::plugin::snap_to_closest_point` reads better as its last segment.
+            let short = name
+                .rsplit("::")
+                .find(|part| !part.starts_with("{{"))
+                .unwrap_or(&name)
+                .to_owned();
+            *slot = Some((short, error.to_string().trim_end().to_owned()));
         }
     });
 }
@@ -175,6 +185,19 @@ impl Pipeline {
             schedule.configure_sets(stage.run_if(frame_loaded));
         }
         schedule.add_systems(message_update_system.before(TrackSystems::Load));
+        world.init_resource::<StageTimings>();
+        schedule.add_systems(
+            start_frame_timer
+                .after(message_update_system)
+                .before(TrackSystems::Load),
+        );
+        for (i, stage) in TrackSystems::ALL.iter().enumerate() {
+            let lap = lap_system(i).after(*stage);
+            match TrackSystems::ALL.get(i + 1) {
+                Some(next) => schedule.add_systems(lap.before(*next)),
+                None => schedule.add_systems(lap),
+            };
+        }
         Self { world, schedule }
     }
 
@@ -285,5 +308,84 @@ impl Pipeline {
         }
         reporter.on_finish(frames);
         Ok(frames)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Resource, Default)]
+    struct Log(Vec<&'static str>);
+
+    fn load_three(mut clock: ResMut<SequenceClock>) {
+        let next = clock.frame.map_or(0, |f| f + 1);
+        if next == 3 {
+            clock.finished = true;
+        } else {
+            clock.frame = Some(next);
+            clock.frames_loaded += 1;
+        }
+    }
+
+    fn logger(name: &'static str) -> impl FnMut(ResMut<Log>) {
+        move |mut log: ResMut<Log>| log.0.push(name)
+    }
+
+    fn pipeline() -> Pipeline {
+        let mut p = Pipeline::new();
+        p.world_mut().init_resource::<Log>();
+        p.add_systems(load_three.in_set(TrackSystems::Load));
+        p
+    }
+
+    #[test]
+    fn stages_run_in_order_once_per_frame() {
+        let mut p = pipeline();
+        // Added in reverse to show the sets, not insertion, decide the order.
+        p.add_systems(logger("keyframe").in_set(TrackSystems::Keyframe));
+        p.add_systems(logger("centroid").in_set(TrackSystems::Centroid));
+        p.add_systems(logger("project").in_set(TrackSystems::Project));
+        p.add_systems(logger("snap").in_set(TrackSystems::Snap));
+        p.add_systems(logger("index").in_set(TrackSystems::RebuildIndex));
+        assert_eq!(p.run().unwrap(), 3);
+        let log = &p.world().resource::<Log>().0;
+        assert_eq!(log.len(), 15, "{log:?}");
+        assert_eq!(&log[..5], ["index", "snap", "project", "centroid", "keyframe"]);
+        assert!(p.world().resource::<StageTimings>().total() > Duration::ZERO);
+    }
+
+    #[test]
+    fn a_failing_stage_stops_the_run_with_the_frame() {
+        let mut p = pipeline();
+        p.add_systems(
+            (|clock: Res<SequenceClock>| -> Result {
+                if clock.frame == Some(1) {
+                    Err("the surface is gone".into())
+                } else {
+                    Ok(())
+                }
+            })
+            .in_set(TrackSystems::Snap),
+        );
+        let err = p.run().unwrap_err().to_string();
+        assert!(err.starts_with("frame 1: "), "{err}");
+        assert!(err.ends_with("failed: the surface is gone"), "{err}");
+    }
+
+    #[test]
+    fn replace_stage_swaps_the_systems_and_refuses_an_empty_stage() {
+        let mut p = pipeline();
+        p.add_systems(logger("default snap").in_set(TrackSystems::Snap));
+        assert_eq!(
+            p.replace_stage(TrackSystems::Snap, logger("my snap")).unwrap(),
+            1
+        );
+        p.run().unwrap();
+        assert_eq!(p.world().resource::<Log>().0, ["my snap"; 3]);
+        assert!(matches!(
+            p.replace_stage(TrackSystems::Project, logger("x")),
+            Err(PipelineError::NothingToReplace(TrackSystems::Project))
+        ));
     }
 }

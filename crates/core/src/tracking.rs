@@ -117,6 +117,8 @@ pub struct PairCalibration {
 pub struct JointLocator {
     /// The joint's name, unique in a pipeline.
     pub name: String,
+    /// Position of the joint in the calibration, which orders the outputs.
+    pub order: usize,
     /// The current estimate of the joint centre.
     pub position: Vec3,
 }

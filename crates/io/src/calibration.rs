@@ -18,7 +18,10 @@ use std::path::Path;
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
-use voltrack_core::{Anchor, PairCalibration};
+use bevy_ecs::prelude::*;
+use voltrack_core::{
+    Anchor, JointLocator, Keyframes, PairCalibration, PairKeyframes, PairOf, PointPair,
+};
 
 use crate::IoError;
 
@@ -165,6 +168,33 @@ impl Calibration {
     pub fn to_ron_string(&self) -> String {
         ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default().struct_names(false))
             .unwrap_or_default()
+    }
+
+    /// Spawns one joint locator and one pair entity per joint, in file order,
+    /// ready for the tracking stages; returns the joint entities.
+    pub fn spawn(&self, world: &mut World) -> Vec<Entity> {
+        self.pairs()
+            .enumerate()
+            .map(|(order, (name, calibration))| {
+                let joint = world
+                    .spawn((
+                        JointLocator {
+                            name: name.to_owned(),
+                            order,
+                            position: Vec3::ZERO,
+                        },
+                        Keyframes::default(),
+                    ))
+                    .id();
+                world.spawn((
+                    PointPair::default(),
+                    calibration,
+                    PairOf(joint),
+                    PairKeyframes::default(),
+                ));
+                joint
+            })
+            .collect()
     }
 
     /// Writes the file (to a temporary name first, then renamed).

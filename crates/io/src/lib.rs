@@ -19,9 +19,11 @@
 //! ```
 
 mod atomic;
+pub mod demo;
 pub mod calibration;
 mod error;
 mod load;
+mod memory;
 pub mod obj;
 mod prefetch;
 pub mod sequence;
@@ -32,9 +34,10 @@ mod validate;
 pub use atomic::write_atomically;
 pub use calibration::{AnchorSpec, Calibration, JointCalibration};
 pub use error::IoError;
-pub use load::{FrameFeed, LoadPlugin, load_next_frame};
+pub use load::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};
+pub use memory::MemorySource;
 pub use obj::{ObjSequence, read_obj, write_obj};
-pub use prefetch::Prefetch;
+pub use prefetch::{DecodeTime, Prefetch};
 pub use source::FrameSource;
 pub use topology::TopologyTracker;
 pub use validate::validate_frame;

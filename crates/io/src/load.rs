@@ -7,7 +7,7 @@ use voltrack_core::{
     Mesh, MeshFrame, Pipeline, SequenceClock, TopologyChanged, TrackPlugin, TrackSystems,
 };
 
-use crate::{FrameSource, IoError, Prefetch};
+use crate::{DecodeTime, FrameSource, IoError, Prefetch};
 
 /// Where the Load stage takes its frames from.
 #[derive(Resource)]
@@ -20,15 +20,25 @@ impl FrameFeed {
     }
 }
 
+/// Time the Load stage's background thread spent decoding frames (zero without prefetching).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct DecodeStats(pub DecodeTime);
+
 /// Adds the mesh entity, the [`FrameFeed`] and [`load_next_frame`] in [`TrackSystems::Load`].
 pub struct LoadPlugin {
     feed: Mutex<Option<FrameFeed>>,
+    decode_time: DecodeTime,
 }
 
 impl LoadPlugin {
     /// Loads from `source`, decoding two frames ahead on a background thread.
     pub fn new(source: impl FrameSource + 'static) -> Self {
-        Self::with_feed(FrameFeed::new(Prefetch::new(source, 2)))
+        let prefetch = Prefetch::new(source, 2);
+        let decode_time = prefetch.decode_time();
+        Self {
+            decode_time,
+            ..Self::with_feed(FrameFeed::new(prefetch))
+        }
     }
 
     /// Loads from `source` on the pipeline's own thread.
@@ -39,6 +49,7 @@ impl LoadPlugin {
     fn with_feed(feed: FrameFeed) -> Self {
         Self {
             feed: Mutex::new(Some(feed)),
+            decode_time: DecodeTime::default(),
         }
     }
 }
@@ -51,6 +62,7 @@ impl TrackPlugin for LoadPlugin {
             world.resource_mut::<SequenceClock>().frame_count_hint = hint;
             world.insert_resource(feed);
         }
+        world.insert_resource(DecodeStats(self.decode_time.clone()));
         world.spawn((Mesh, MeshFrame::default()));
         pipeline.add_systems(load_next_frame.in_set(TrackSystems::Load));
     }

@@ -1,6 +1,9 @@
 //! Decoding frames ahead on a background thread.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, bounded};
 use voltrack_core::MeshFrame;
@@ -17,6 +20,19 @@ pub struct Prefetch {
     hint: Option<usize>,
     description: String,
     worker: Option<JoinHandle<()>>,
+    decode_nanos: Arc<AtomicU64>,
+}
+
+/// Time a [`Prefetch`] thread spent decoding, shared with whoever watches it.
+#[derive(Debug, Clone, Default)]
+pub struct DecodeTime(Arc<AtomicU64>);
+
+impl DecodeTime {
+    /// Time spent decoding so far.
+    #[must_use]
+    pub fn get(&self) -> Duration {
+        Duration::from_nanos(self.0.load(Ordering::Relaxed))
+    }
 }
 
 impl Prefetch {
@@ -25,10 +41,15 @@ impl Prefetch {
         let (tx, frames) = bounded(depth.max(1));
         let hint = source.frame_count_hint();
         let description = source.describe();
+        let decode_nanos = Arc::new(AtomicU64::new(0));
+        let busy = Arc::clone(&decode_nanos);
         let worker = std::thread::Builder::new()
             .name("voltrack-decode".into())
             .spawn(move || {
-                while let Some(frame) = source.next_frame() {
+                loop {
+                    let started = Instant::now();
+                    let Some(frame) = source.next_frame() else { break };
+                    busy.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
                     let failed = frame.is_err();
                     // The receiver is gone: the pipeline stopped early.
                     if tx.send(frame).is_err() || failed {
@@ -42,7 +63,14 @@ impl Prefetch {
             hint,
             description,
             worker,
+            decode_nanos,
         }
+    }
+
+    /// A handle on the time the background thread spends decoding.
+    #[must_use]
+    pub fn decode_time(&self) -> DecodeTime {
+        DecodeTime(Arc::clone(&self.decode_nanos))
     }
 }
 

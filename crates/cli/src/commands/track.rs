@@ -1,0 +1,107 @@
+//! `voltrack track`: joint trajectories from a mesh sequence and a calibration.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use voltrack::export::{Trajectories, write_all};
+use voltrack::io::{Calibration, FrameSource, ObjSequence};
+use voltrack::{Method, TrackerBuilder};
+
+use crate::progress::BarReporter;
+
+/// The tracking methods on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// The published method: closest point to p = c + v + a/2, joint = pair midpoint.
+    Paper,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Paper => Method::Paper,
+        }
+    }
+}
+
+/// Arguments of `voltrack track`.
+#[derive(clap::Args, Debug)]
+pub struct TrackArgs {
+    /// A folder of OBJ frames, a glob (`take/f_*.obj`) or one file.
+    pub input: PathBuf,
+    /// The calibration file (RON): the vertex pair around each joint.
+    #[arg(long, short)]
+    pub calibration: PathBuf,
+    /// Where to write joints.csv, points.csv and trajectories.json.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Frames per second of the sequence (frame i is at i / fps seconds).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// The tracking method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
+    pub method: MethodArg,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Fails early, before any tracking, if `dir` cannot be written.
+pub fn ensure_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+    tempfile::tempfile_in(dir)
+        .with_context(|| format!("the output folder {} is not writable", dir.display()))?;
+    Ok(())
+}
+
+/// Opens the sequence at `input`.
+pub fn open_input(input: &Path, fps: f64) -> Result<Box<dyn FrameSource>> {
+    Ok(Box::new(ObjSequence::open(input, fps)?))
+}
+
+/// Prints one line per joint: frames and the largest snap distance of its points.
+pub fn print_summary(run: &Trajectories, seconds: f64) {
+    let frames = run.frame_count();
+    println!(
+        "tracked {} joints over {frames} frames in {seconds:.2} s ({:.1} frames/s)",
+        run.joints.len(),
+        frames as f64 / seconds.max(1e-9)
+    );
+    for joint in &run.joints {
+        let worst = joint
+            .pairs
+            .iter()
+            .flatten()
+            .flat_map(|k| k.snap_distances)
+            .fold(0.0f32, f32::max);
+        println!("  {:<16} largest snap distance {worst:.6}", joint.name);
+    }
+}
+
+/// Runs `voltrack track`.
+pub fn run(args: &TrackArgs) -> Result<()> {
+    let calibration = Calibration::load(&args.calibration)?;
+    let source = open_input(&args.input, args.fps)?;
+    if source.frame_count_hint().is_some_and(|n| n < 2) {
+        bail!(
+            "{}: the sequence has fewer than two frames; tracking needs at least two",
+            args.input.display()
+        );
+    }
+    ensure_writable(&args.out)?;
+    tracing::info!("tracking {}", source.describe());
+    let started = Instant::now();
+    let mut tracker = TrackerBuilder::new(source, calibration)
+        .method(args.method.into())
+        .build()?;
+    let run = tracker.run_with(&BarReporter::new(args.quiet, "tracking"))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let written = write_all(&run, &args.out)?;
+    print_summary(&run, seconds);
+    for path in written {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

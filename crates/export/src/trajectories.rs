@@ -1,0 +1,125 @@
+//! The recorded run, gathered from the world in calibration order.
+
+use bevy_ecs::prelude::*;
+use serde::Serialize;
+use voltrack_core::{JointKeyframe, JointLocator, Keyframes, PairKeyframe, PairKeyframes, PairOf};
+
+/// One joint's recorded trajectory and its pairs'.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrajectory {
+    /// Joint name.
+    pub name: String,
+    /// The joint centre at every frame.
+    pub keyframes: Vec<JointKeyframe>,
+    /// The joint's pairs' points at every frame (one list per pair).
+    pub pairs: Vec<Vec<PairKeyframe>>,
+}
+
+/// Every joint's trajectory, in calibration order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectories {
+    /// The joints.
+    pub joints: Vec<JointTrajectory>,
+}
+
+impl Trajectories {
+    /// Collects what the Keyframe stage recorded.
+    pub fn from_world(world: &mut World) -> Self {
+        let mut joints: Vec<(usize, Entity, JointTrajectory)> = world
+            .query::<(Entity, &JointLocator, &Keyframes)>()
+            .iter(world)
+            .map(|(entity, joint, keys)| {
+                (
+                    joint.order,
+                    entity,
+                    JointTrajectory {
+                        name: joint.name.clone(),
+                        keyframes: keys.0.clone(),
+                        pairs: Vec::new(),
+                    },
+                )
+            })
+            .collect();
+        joints.sort_by_key(|(order, entity, _)| (*order, *entity));
+        let mut pairs: Vec<(Entity, Entity, Vec<PairKeyframe>)> = world
+            .query::<(Entity, &PairOf, &PairKeyframes)>()
+            .iter(world)
+            .map(|(entity, of, keys)| (of.0, entity, keys.0.clone()))
+            .collect();
+        pairs.sort_by_key(|(_, entity, _)| *entity);
+        for (joint_entity, _, keys) in pairs {
+            if let Some((_, _, joint)) = joints.iter_mut().find(|(_, e, _)| *e == joint_entity) {
+                joint.pairs.push(keys);
+            }
+        }
+        Self {
+            joints: joints.into_iter().map(|(_, _, j)| j).collect(),
+        }
+    }
+
+    /// Number of frames recorded (the longest trajectory).
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        self.joints.iter().map(|j| j.keyframes.len()).max().unwrap_or(0)
+    }
+
+    pub(crate) fn to_json(&self) -> JsonRun<'_> {
+        JsonRun {
+            frames: self.frame_count(),
+            joints: self
+                .joints
+                .iter()
+                .map(|j| JsonJoint {
+                    name: &j.name,
+                    samples: j
+                        .keyframes
+                        .iter()
+                        .enumerate()
+                        .map(|(i, k)| JsonSample {
+                            frame: k.frame,
+                            time: k.time_s,
+                            position: k.position.to_array(),
+                            pairs: j
+                                .pairs
+                                .iter()
+                                .filter_map(|p| p.get(i))
+                                .map(|p| JsonPair {
+                                    a: p.positions[0].to_array(),
+                                    b: p.positions[1].to_array(),
+                                    snap_distance: p.snap_distances,
+                                })
+                                .collect(),
+                        })
+                        .collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+pub(crate) struct JsonRun<'a> {
+    frames: usize,
+    joints: Vec<JsonJoint<'a>>,
+}
+
+#[derive(Serialize)]
+struct JsonJoint<'a> {
+    name: &'a str,
+    samples: Vec<JsonSample>,
+}
+
+#[derive(Serialize)]
+struct JsonSample {
+    frame: usize,
+    time: f64,
+    position: [f32; 3],
+    pairs: Vec<JsonPair>,
+}
+
+#[derive(Serialize)]
+struct JsonPair {
+    a: [f32; 3],
+    b: [f32; 3],
+    snap_distance: [f32; 2],
+}

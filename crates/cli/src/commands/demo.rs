@@ -76,6 +76,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     let run = tracker.run_with(&BarReporter::new(args.quiet, "demo"))?;
     let seconds = started.elapsed().as_secs_f64();
     print_summary(&run, seconds);
+    crate::commands::track::print_timings(tracker.pipeline_mut().world());
     println!("joint-centre error against the true centre (mm):");
     println!("  {:<16} {:>8} {:>8} {:>8}", "joint", "frame 0", "mean", "last");
     for joint in &run.joints {

@@ -5,7 +5,8 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use voltrack::export::{Trajectories, write_all};
-use voltrack::io::{Calibration, FrameSource, ObjSequence};
+use voltrack::core::{StageTimings, TrackSystems};
+use voltrack::io::{Calibration, DecodeStats, FrameSource, ObjSequence};
 use voltrack::{Method, TrackerBuilder};
 
 use crate::progress::BarReporter;
@@ -80,6 +81,25 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
     }
 }
 
+/// Prints where the time went: decoding (on its own thread) and each stage.
+pub fn print_timings(world: &bevy_ecs::world::World) {
+    let Some(stages) = world.get_resource::<StageTimings>() else {
+        return;
+    };
+    let decode = world
+        .get_resource::<DecodeStats>()
+        .map(|d| d.0.get().as_secs_f64())
+        .unwrap_or(0.0);
+    let parts: Vec<String> = TrackSystems::ALL
+        .iter()
+        .map(|&s| format!("{s:?} {:.3} s", stages.stage(s).as_secs_f64()))
+        .collect();
+    println!(
+        "time: decoding {decode:.3} s on the background thread; stages: {}",
+        parts.join(", ")
+    );
+}
+
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
@@ -100,6 +120,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let written = write_all(&run, &args.out)?;
     print_summary(&run, seconds);
+    print_timings(tracker.pipeline_mut().world());
     for path in written {
         println!("wrote {}", path.display());
     }

@@ -1,0 +1,125 @@
+//! `voltrack track` end to end on a capture-sized sequence: a 270-frame,
+//! 65,000-triangle OBJ sequence from the demo generator (rebuilt every 5
+//! frames), side by side with decoding alone and with tracking alone.
+//!
+//! ```text
+//! cargo bench --bench pipeline
+//! VOLTRACK_BENCH_FRAMES=90 VOLTRACK_BENCH_TRIANGLES=20000 cargo bench --bench pipeline
+//! ```
+//!
+//! The sequence is written once to `target/bench-data/` and reused.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use voltrack::core::{StageTimings, TrackSystems};
+use voltrack::io::demo::DemoLimb;
+use voltrack::io::{DecodeStats, FrameSource, MemorySource, ObjSequence, write_obj};
+use voltrack::prelude::*;
+
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn demo() -> DemoLimb {
+    DemoLimb {
+        frames: env_usize("VOLTRACK_BENCH_FRAMES", 270),
+        triangles: env_usize("VOLTRACK_BENCH_TRIANGLES", 65_000),
+        remesh_every: 5,
+        ..DemoLimb::default()
+    }
+}
+
+fn sequence_dir(demo: &DemoLimb) -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("target/bench-data")
+        .join(format!("demo-{}f-{}t", demo.frames, demo.triangles));
+    let complete = dir.join("complete");
+    if !complete.exists() {
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut source = demo.source();
+        while let Some(frame) = source.next_frame() {
+            let frame = frame.unwrap();
+            write_obj(
+                &dir.join(format!("frame_{:05}.obj", frame.frame_index)),
+                &frame.positions,
+                &frame.triangles,
+            )
+            .unwrap();
+        }
+        std::fs::write(&complete, "").unwrap();
+    }
+    dir
+}
+
+fn track(source: impl FrameSource + 'static, demo: &DemoLimb) -> Tracker {
+    let mut tracker = TrackerBuilder::new(source, demo.calibration())
+        .build()
+        .unwrap();
+    let run = tracker.run().unwrap();
+    assert_eq!(run.frame_count(), demo.frames);
+    tracker
+}
+
+fn report_shares(dir: &Path, demo: &DemoLimb) {
+    let mut tracker = track(ObjSequence::open(dir, 30.0).unwrap(), demo);
+    let world = tracker.pipeline_mut().world();
+    let stages = world.resource::<StageTimings>();
+    let decode = world.resource::<DecodeStats>().0.get();
+    let total = stages.total().as_secs_f64();
+    eprintln!(
+        "one run of {} frames: {:.2} s in the pipeline, {:.2} s decoding on the background thread",
+        demo.frames,
+        total,
+        decode.as_secs_f64()
+    );
+    for stage in TrackSystems::ALL {
+        let s = stages.stage(stage).as_secs_f64();
+        eprintln!("  {stage:?}: {s:.3} s ({:.1} %)", 100.0 * s / total.max(1e-12));
+    }
+}
+
+fn bench_pipeline(c: &mut Criterion) {
+    let demo = demo();
+    let dir = sequence_dir(&demo);
+    report_shares(&dir, &demo);
+    let frames: Vec<MeshFrame> = {
+        let mut source = ObjSequence::open(&dir, 30.0).unwrap();
+        std::iter::from_fn(|| source.next_frame())
+            .map(Result::unwrap)
+            .collect()
+    };
+
+    let mut group = c.benchmark_group(format!("track_{}x{}", demo.frames, demo.triangles));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(30));
+    group.throughput(Throughput::Elements(demo.frames as u64));
+    group.bench_function("obj_decode_only", |b| {
+        b.iter(|| {
+            let mut source = ObjSequence::open(&dir, 30.0).unwrap();
+            let mut n = 0;
+            while let Some(f) = source.next_frame() {
+                n += f.unwrap().triangles.len();
+            }
+            n
+        })
+    });
+    group.bench_function("track_in_memory", |b| {
+        b.iter_batched(
+            || MemorySource::new(frames.clone(), 30.0),
+            |source| track(source, &demo),
+            criterion::BatchSize::PerIteration,
+        )
+    });
+    group.bench_function("track_obj_prefetched", |b| {
+        b.iter(|| track(ObjSequence::open(&dir, 30.0).unwrap(), &demo))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_pipeline);
+criterion_main!(benches);

@@ -1,5 +1,16 @@
-//! Closest-point queries on triangle meshes and voltrack's RebuildIndex and Snap stages.
+#![doc = include_str!("../README.md")]
 
+mod brute_force;
+mod bvh;
+mod error;
 mod query;
+mod ray;
+mod triangle;
+mod validate;
 
+pub use brute_force::BruteForceIndex;
+pub use bvh::{BvhPreset, TriangleBvh};
+pub use error::SpatialError;
 pub use query::{SurfaceHit, SurfaceQuery};
+pub use ray::{RayHit, intersect_ray_triangle};
+pub use triangle::{TrianglePoint, closest_point_on_triangle};

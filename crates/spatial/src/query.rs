@@ -43,6 +43,7 @@ pub trait SurfaceQuery {
 
     /// Distance from `point` to the surface (infinite for an empty surface).
     fn distance_to_point(&self, point: Vec3) -> f32 {
-        self.project_point(point).map_or(f32::INFINITY, |h| h.distance)
+        self.project_point(point)
+            .map_or(f32::INFINITY, |h| h.distance)
     }
 }

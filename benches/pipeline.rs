@@ -79,7 +79,10 @@ fn report_shares(dir: &Path, demo: &DemoLimb) {
     );
     for stage in TrackSystems::ALL {
         let s = stages.stage(stage).as_secs_f64();
-        eprintln!("  {stage:?}: {s:.3} s ({:.1} %)", 100.0 * s / total.max(1e-12));
+        eprintln!(
+            "  {stage:?}: {s:.3} s ({:.1} %)",
+            100.0 * s / total.max(1e-12)
+        );
     }
 }
 

@@ -27,10 +27,10 @@ pub fn demo() -> DemoLimb {
 }
 
 fn nearest_vertex(mesh: &MeshFrame, query: glam::Vec3) -> (glam::Vec3, f32) {
-    mesh.positions
-        .iter()
-        .map(|&p| (p, p.distance(query)))
-        .fold((query, f32::INFINITY), |best, c| if c.1 < best.1 { c } else { best })
+    mesh.positions.iter().map(|&p| (p, p.distance(query))).fold(
+        (query, f32::INFINITY),
+        |best, c| if c.1 < best.1 { c } else { best },
+    )
 }
 
 /// Snap stage: every point moves to the mesh vertex nearest to its prediction.
@@ -95,7 +95,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let demo = demo();
     let paper = paper_tracker(&demo)?.run()?;
     let custom = custom_tracker(&demo)?.run()?;
-    println!("{:<10} {:>32} {:>32}", "joint", "paper, last frame", "custom, last frame");
+    println!(
+        "{:<10} {:>32} {:>32}",
+        "joint", "paper, last frame", "custom, last frame"
+    );
     for (p, c) in paper.joints.iter().zip(&custom.joints) {
         let (Some(a), Some(b)) = (p.keyframes.last(), c.keyframes.last()) else {
             continue;

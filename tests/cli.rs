@@ -78,7 +78,12 @@ fn tracks_an_obj_sequence_into_csv_and_json() {
     // The JSON carries the same numbers as the CSV.
     let row = joints.lines().nth(2).unwrap();
     let x: f64 = row.split(',').nth(3).unwrap().parse().unwrap();
-    assert_eq!(json["joints"][1]["samples"][0]["position"][0].as_f64().unwrap() as f32, x as f32);
+    assert_eq!(
+        json["joints"][1]["samples"][0]["position"][0]
+            .as_f64()
+            .unwrap() as f32,
+        x as f32
+    );
 }
 
 #[test]
@@ -86,8 +91,14 @@ fn the_demo_runs_and_reports_drift() {
     let out = voltrack(&["demo", "--frames", "20", "--triangles", "1500", "--quiet"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
-    assert!(stdout.contains("tracked 3 joints over 20 frames"), "{stdout}");
-    assert!(stdout.contains("joint-centre error against the true centre (mm)"), "{stdout}");
+    assert!(
+        stdout.contains("tracked 3 joints over 20 frames"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("joint-centre error against the true centre (mm)"),
+        "{stdout}"
+    );
     for joint in ["shoulder", "elbow", "wrist"] {
         assert!(stdout.contains(joint), "{stdout}");
     }
@@ -110,7 +121,10 @@ fn bad_input_gets_a_clear_error_and_no_output() {
 
     // A missing input, and an empty one.
     let missing = tmp.path().join("nowhere");
-    assert_fails(&track(&missing, &calibration, &out), "nowhere: no such file or folder");
+    assert_fails(
+        &track(&missing, &calibration, &out),
+        "nowhere: no such file or folder",
+    );
     let empty = tmp.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
     assert_fails(&track(&empty, &calibration, &out), "no OBJ files found");
@@ -118,7 +132,11 @@ fn bad_input_gets_a_clear_error_and_no_output() {
     // An OBJ that does not parse: the file and the line.
     let broken = tmp.path().join("broken");
     copy_dir(&seq, &broken);
-    std::fs::write(broken.join("frame_00002.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n").unwrap();
+    std::fs::write(
+        broken.join("frame_00002.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n",
+    )
+    .unwrap();
     assert_fails(
         &track(&broken, &calibration, &out),
         "frame_00002.obj:4: face index `x` is not an integer",
@@ -127,9 +145,15 @@ fn bad_input_gets_a_clear_error_and_no_output() {
     // A frame with no triangles, and non-finite coordinates.
     std::fs::write(broken.join("frame_00002.obj"), "v 0 0 0\n").unwrap();
     assert_fails(&track(&broken, &calibration, &out), "frame 2 (");
-    std::fs::write(broken.join("frame_00002.obj"), "v 0 0 NaN\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-        .unwrap();
-    assert_fails(&track(&broken, &calibration, &out), "vertex 0 has a non-finite coordinate");
+    std::fs::write(
+        broken.join("frame_00002.obj"),
+        "v 0 0 NaN\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    assert_fails(
+        &track(&broken, &calibration, &out),
+        "vertex 0 has a non-finite coordinate",
+    );
 
     // A vertex index out of range names the joint and the frame.
     let bad_vertex = tmp.path().join("bad_vertex.ron");
@@ -150,7 +174,10 @@ fn bad_input_gets_a_clear_error_and_no_output() {
         r#"(joints: [(name: "elbow", a: Vertex(0), b: Vertex(1)), (name: "elbow", a: Vertex(2), b: Vertex(3))])"#,
     )
     .unwrap();
-    assert_fails(&track(&seq, &duplicate, &out), "joint `elbow` is listed twice");
+    assert_fails(
+        &track(&seq, &duplicate, &out),
+        "joint `elbow` is listed twice",
+    );
 
     // An unwritable output folder (a path through a file).
     let file = tmp.path().join("a_file");

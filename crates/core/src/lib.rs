@@ -58,7 +58,7 @@ pub mod prelude {
     pub use crate::{
         Anchor, JointKeyframe, JointLocator, JointPairs, Keyframes, Mesh, MeshFrame,
         PairCalibration, PairKeyframe, PairKeyframes, PairOf, PairSide, Pipeline, PipelineError,
-        PointPair, Reporter, SequenceClock, StageTimings, Step, SurfaceLocation, TopologyChanged, TopologyKey,
-        TrackPlugin, TrackSettings, TrackSystems, TrackedPoint,
+        PointPair, Reporter, SequenceClock, StageTimings, Step, SurfaceLocation, TopologyChanged,
+        TopologyKey, TrackPlugin, TrackSettings, TrackSystems, TrackedPoint,
     };
 }

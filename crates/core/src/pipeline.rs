@@ -351,7 +351,10 @@ mod tests {
         assert_eq!(p.run().unwrap(), 3);
         let log = &p.world().resource::<Log>().0;
         assert_eq!(log.len(), 15, "{log:?}");
-        assert_eq!(&log[..5], ["index", "snap", "project", "centroid", "keyframe"]);
+        assert_eq!(
+            &log[..5],
+            ["index", "snap", "project", "centroid", "keyframe"]
+        );
         assert!(p.world().resource::<StageTimings>().total() > Duration::ZERO);
     }
 
@@ -378,7 +381,8 @@ mod tests {
         let mut p = pipeline();
         p.add_systems(logger("default snap").in_set(TrackSystems::Snap));
         assert_eq!(
-            p.replace_stage(TrackSystems::Snap, logger("my snap")).unwrap(),
+            p.replace_stage(TrackSystems::Snap, logger("my snap"))
+                .unwrap(),
             1
         );
         p.run().unwrap();

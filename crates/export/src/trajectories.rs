@@ -60,7 +60,11 @@ impl Trajectories {
     /// Number of frames recorded (the longest trajectory).
     #[must_use]
     pub fn frame_count(&self) -> usize {
-        self.joints.iter().map(|j| j.keyframes.len()).max().unwrap_or(0)
+        self.joints
+            .iter()
+            .map(|j| j.keyframes.len())
+            .max()
+            .unwrap_or(0)
     }
 
     pub(crate) fn to_json(&self) -> JsonRun<'_> {

@@ -3,6 +3,7 @@
 mod brute_force;
 mod bvh;
 mod error;
+mod plugin;
 mod query;
 mod ray;
 mod triangle;
@@ -11,6 +12,10 @@ mod validate;
 pub use brute_force::BruteForceIndex;
 pub use bvh::{BvhPreset, TriangleBvh};
 pub use error::SpatialError;
+pub use plugin::{
+    BvhIndexPlugin, ClosestPointSnapPlugin, SnapError, SurfaceIndex, rebuild_or_refit_index,
+    snap_to_closest_point,
+};
 pub use query::{SurfaceHit, SurfaceQuery};
 pub use ray::{RayHit, intersect_ray_triangle};
 pub use triangle::{TrianglePoint, closest_point_on_triangle};

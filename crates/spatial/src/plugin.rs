@@ -72,7 +72,11 @@ struct Snapped {
     distance: f32,
 }
 
-fn closest(index: &impl SurfaceQuery, query: glam::Vec3, frame: usize) -> Result<Snapped, SnapError> {
+fn closest(
+    index: &impl SurfaceQuery,
+    query: glam::Vec3,
+    frame: usize,
+) -> Result<Snapped, SnapError> {
     let hit = index
         .project_point(query)
         .ok_or(SnapError::EmptySurface { frame })?;
@@ -105,16 +109,17 @@ fn resolve_anchor(
 ) -> Result<Snapped, SnapError> {
     match anchor {
         Anchor::Vertex(v) => {
-            let point = *mesh
-                .positions
-                .get(v as usize)
-                .ok_or_else(|| SnapError::VertexOutOfRange {
-                    joint: joint.to_owned(),
-                    side: side.label(),
-                    vertex: v,
-                    frame: mesh.frame_index,
-                    count: mesh.positions.len(),
-                })?;
+            let point =
+                *mesh
+                    .positions
+                    .get(v as usize)
+                    .ok_or_else(|| SnapError::VertexOutOfRange {
+                        joint: joint.to_owned(),
+                        side: side.label(),
+                        vertex: v,
+                        frame: mesh.frame_index,
+                        count: mesh.positions.len(),
+                    })?;
             match vertex_location(mesh, v) {
                 Some(location) => Ok(Snapped {
                     point,

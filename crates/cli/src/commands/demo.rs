@@ -61,9 +61,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     }
     let mut source = demo.source();
     println!("{}", source.describe());
-    let first = source
-        .next_frame()
-        .context("the demo has no frames")??;
+    let first = source.next_frame().context("the demo has no frames")??;
     println!(
         "frame 0: {} vertices, {} triangles",
         first.positions.len(),
@@ -78,7 +76,10 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     print_summary(&run, seconds);
     crate::commands::track::print_timings(tracker.pipeline_mut().world());
     println!("joint-centre error against the true centre (mm):");
-    println!("  {:<16} {:>8} {:>8} {:>8}", "joint", "frame 0", "mean", "last");
+    println!(
+        "  {:<16} {:>8} {:>8} {:>8}",
+        "joint", "frame 0", "mean", "last"
+    );
     for joint in &run.joints {
         let errors: Vec<f32> = joint
             .keyframes

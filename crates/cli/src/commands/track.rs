@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
-use voltrack::export::{Trajectories, write_all};
 use voltrack::core::{StageTimings, TrackSystems};
+use voltrack::export::{Trajectories, write_all};
 use voltrack::io::{Calibration, DecodeStats, FrameSource, ObjSequence};
 use voltrack::{Method, TrackerBuilder};
 

@@ -133,10 +133,7 @@ pub fn detect_format(input: &Path) -> Result<SequenceFormat, IoError> {
 }
 
 /// Opens `input` (a file, folder or glob) in whichever format its extension names.
-pub fn open_sequence(
-    input: &Path,
-    options: &OpenOptions,
-) -> Result<Box<dyn FrameSource>, IoError> {
+pub fn open_sequence(input: &Path, options: &OpenOptions) -> Result<Box<dyn FrameSource>, IoError> {
     let format = detect_format(input)?;
     let per_file = |source: Box<dyn FrameSource>| match &options.object {
         None => Ok(source),
@@ -157,10 +154,7 @@ pub fn open_sequence(
             "Alembic archives cannot be opened yet".into(),
         )),
         // TODO(gltf): connect `crate::gltf::GltfSource` (`.glb` / `.gltf`).
-        SequenceFormat::Gltf => Err(unsupported(
-            input,
-            "glTF files cannot be opened yet".into(),
-        )),
+        SequenceFormat::Gltf => Err(unsupported(input, "glTF files cannot be opened yet".into())),
     }
 }
 
@@ -183,17 +177,29 @@ mod tests {
         touch(d, "a_2.ply");
         touch(d, "notes.txt");
         assert_eq!(detect_format(d).unwrap(), SequenceFormat::Ply);
-        assert_eq!(detect_format(&d.join("a_1.PLY")).unwrap(), SequenceFormat::Ply);
+        assert_eq!(
+            detect_format(&d.join("a_1.PLY")).unwrap(),
+            SequenceFormat::Ply
+        );
         assert_eq!(detect_format(&d.join("a_*")).unwrap(), SequenceFormat::Ply);
         // The pattern's own extension decides, even before any file matches.
-        assert_eq!(detect_format(&d.join("b_*.obj")).unwrap(), SequenceFormat::Obj);
+        assert_eq!(
+            detect_format(&d.join("b_*.obj")).unwrap(),
+            SequenceFormat::Obj
+        );
         assert_eq!(detect_format(&d.join("x.glb")).ok(), None);
         touch(d, "x.glb");
-        assert_eq!(detect_format(&d.join("x.glb")).unwrap(), SequenceFormat::Gltf);
+        assert_eq!(
+            detect_format(&d.join("x.glb")).unwrap(),
+            SequenceFormat::Gltf
+        );
         let e = detect_format(&d.join("notes.txt")).unwrap_err();
         assert!(e.to_string().contains("`.txt` is not a mesh format"), "{e}");
         let e = detect_format(&d.join("*")).unwrap_err();
-        assert!(e.to_string().contains("notes.txt, which is in no format"), "{e}");
+        assert!(
+            e.to_string().contains("notes.txt, which is in no format"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -203,8 +209,13 @@ mod tests {
             touch(dir.path(), n);
         }
         let e = detect_format(dir.path()).unwrap_err().to_string();
-        assert!(e.contains("found files of several formats (2 OBJ files, 1 PLY file)"), "{e}");
-        let e = open_sequence(dir.path(), &OpenOptions::new(30.0)).err().unwrap();
+        assert!(
+            e.contains("found files of several formats (2 OBJ files, 1 PLY file)"),
+            "{e}"
+        );
+        let e = open_sequence(dir.path(), &OpenOptions::new(30.0))
+            .err()
+            .unwrap();
         assert!(e.to_string().contains("several formats"), "{e}");
     }
 
@@ -227,10 +238,17 @@ mod tests {
         assert_eq!(obj.next_frame().unwrap().unwrap().triangles, [[0, 1, 2]]);
         let mut ply = open_sequence(&ply, &OpenOptions::new(10.0)).unwrap();
         assert_eq!(ply.frame_count_hint(), Some(2));
-        assert!(ply.describe().starts_with("2 PLY files"), "{}", ply.describe());
+        assert!(
+            ply.describe().starts_with("2 PLY files"),
+            "{}",
+            ply.describe()
+        );
         let frames: Vec<_> = std::iter::from_fn(|| ply.next_frame()).collect();
         let last = frames.last().unwrap().as_ref().unwrap();
-        assert_eq!((last.triangles.as_slice(), last.time_s), (&[[0, 2, 1]][..], 0.1));
+        assert_eq!(
+            (last.triangles.as_slice(), last.time_s),
+            (&[[0, 2, 1]][..], 0.1)
+        );
     }
 
     #[test]
@@ -241,7 +259,10 @@ mod tests {
             fps: 30.0,
             object: Some("body".into()),
         };
-        let e = open_sequence(dir.path(), &options).err().unwrap().to_string();
+        let e = open_sequence(dir.path(), &options)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(e.contains("an object (`body`) can only be chosen"), "{e}");
         touch(dir.path(), "take.abc");
         let e = open_sequence(&dir.path().join("take.abc"), &OpenOptions::new(30.0));

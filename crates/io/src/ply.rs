@@ -1,32 +1,30 @@
 //! Stanford PLY frames: reading (ASCII, binary little and big endian) and writing.
 //!
-//! Parsing of the header and of each element record is done by `ply-rs-bw`
-//! (the maintained fork of `ply-rs`: the original 0.1.3 panics on an element
-//! count that overflows, which a file must never be able to cause). This module
-//! drives it one record at a time so that an error can name the line (ASCII) or
-//! the element and record index (binary), and checks every count in the header
-//! against the bytes the file actually has before anything is allocated.
-//!
 //! Only vertex `x`/`y`/`z` (`float` or `double`) and the face list
 //! `vertex_indices` (or `vertex_index`, any integer list type) matter to
 //! tracking; every other property and element is read past. Vertices keep their
 //! file order, so a calibration's `Vertex(i)` is the i-th vertex record, and
 //! polygons are split into triangle fans.
 //!
-//! Writing is a fixed layout (three `float`s per vertex, `uchar`/`uint` face
-//! lists) produced directly: building the crate's generic per-record maps just
-//! to serialise them would cost more than the format itself.
+//! The reader is this module's own, not `ply-rs` 0.1.3 or its maintained fork
+//! `ply-rs-bw`: the original panics on an element count that overflows, and the
+//! fork, though correct, builds every record through name-keyed setters and
+//! decoded a 65k-triangle binary frame about twenty times slower than reading
+//! the same bytes directly (see `benches/decode.rs`, where it runs as the peer).
+//! The fork is kept as a test oracle. The reader is strict: every count in the
+//! header is checked against the bytes that follow before anything is
+//! allocated, ASCII records are one per line with exactly the declared values,
+//! and anything after the last record is an error, so a wrong count never
+//! yields a silently shifted mesh. Errors name the file and the line (header,
+//! ASCII) or the element, record and byte offset (binary).
+//!
+//! Writing is a fixed layout: three `float`s per vertex and `uchar`/`uint`
+//! triangle lists.
 
 use std::fmt::Write as _;
-use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
-use ply_rs_bw::parser::{Parser, Reader};
-use ply_rs_bw::ply::{
-    BeginList, ElementDef, Encoding, Header, PropertyAccess, PropertyAccessResult, PropertyType,
-    ScalarType,
-};
 use voltrack_core::MeshFrame;
 
 use crate::sequence::list_frames;
@@ -56,454 +54,802 @@ pub struct PlyMesh {
 /// Face-list property names, in the order they are looked for.
 const FACE_LIST_NAMES: [&str; 2] = ["vertex_indices", "vertex_index"];
 
-/// One vertex record: only the coordinates are kept.
-#[derive(Default)]
-struct VertexRecord {
-    xyz: [f64; 3],
+/// A PLY scalar type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
 }
 
-impl VertexRecord {
-    fn slot(&mut self, name: &str) -> Option<&mut f64> {
-        match name {
-            "x" => Some(&mut self.xyz[0]),
-            "y" => Some(&mut self.xyz[1]),
-            "z" => Some(&mut self.xyz[2]),
-            _ => None,
-        }
-    }
-}
-
-impl PropertyAccess for VertexRecord {
-    fn new() -> Self {
-        Self::default()
-    }
-    fn set_float(&mut self, name: &str, value: f32) -> PropertyAccessResult {
-        // f32 -> f64 -> f32 is exact, so float files read back bit for bit.
-        self.slot(name).map_or(PropertyAccessResult::Ignored, |s| {
-            *s = f64::from(value);
-            PropertyAccessResult::Set
+impl Scalar {
+    fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "char" | "int8" => Self::I8,
+            "uchar" | "uint8" => Self::U8,
+            "short" | "int16" => Self::I16,
+            "ushort" | "uint16" => Self::U16,
+            "int" | "int32" => Self::I32,
+            "uint" | "uint32" => Self::U32,
+            "float" | "float32" => Self::F32,
+            "double" | "float64" => Self::F64,
+            _ => return None,
         })
     }
-    fn set_double(&mut self, name: &str, value: f64) -> PropertyAccessResult {
-        self.slot(name).map_or(PropertyAccessResult::Ignored, |s| {
-            *s = value;
-            PropertyAccessResult::Set
+
+    fn size(self) -> usize {
+        match self {
+            Self::I8 | Self::U8 => 1,
+            Self::I16 | Self::U16 => 2,
+            Self::I32 | Self::U32 | Self::F32 => 4,
+            Self::F64 => 8,
+        }
+    }
+
+    fn is_integer(self) -> bool {
+        !matches!(self, Self::F32 | Self::F64)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::I8 => "char",
+            Self::U8 => "uchar",
+            Self::I16 => "short",
+            Self::U16 => "ushort",
+            Self::I32 => "int",
+            Self::U32 => "uint",
+            Self::F32 => "float",
+            Self::F64 => "double",
+        }
+    }
+
+    /// The range of an integer type, for ASCII values.
+    fn integer_range(self) -> (i64, i64) {
+        match self {
+            Self::I8 => (i8::MIN.into(), i8::MAX.into()),
+            Self::U8 => (0, u8::MAX.into()),
+            Self::I16 => (i16::MIN.into(), i16::MAX.into()),
+            Self::U16 => (0, u16::MAX.into()),
+            Self::I32 => (i32::MIN.into(), i32::MAX.into()),
+            Self::U32 => (0, u32::MAX.into()),
+            Self::F32 | Self::F64 => (i64::MIN, i64::MAX),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Scalar(Scalar),
+    List { count: Scalar, item: Scalar },
+}
+
+impl std::fmt::Display for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Scalar(s) => f.write_str(s.name()),
+            Self::List { count, item } => write!(f, "list {} {}", count.name(), item.name()),
+        }
+    }
+}
+
+#[derive(Debug)]
+struct Property {
+    name: String,
+    kind: Kind,
+}
+
+#[derive(Debug)]
+struct Element {
+    name: String,
+    count: usize,
+    properties: Vec<Property>,
+}
+
+impl Element {
+    fn property(&self, name: &str) -> Option<usize> {
+        self.properties.iter().position(|p| p.name == name)
+    }
+
+    /// The fewest bytes one record can take: binary scalars and list counts
+    /// have fixed sizes; in ASCII every value is at least one character and a
+    /// separator. Never 0, so a count larger than the file is always caught.
+    fn min_record_bytes(&self, format: Format) -> usize {
+        let size: usize = self
+            .properties
+            .iter()
+            .map(|p| match (p.kind, format) {
+                (_, Format::Ascii) => 2,
+                (Kind::Scalar(s), _) => s.size(),
+                (Kind::List { count, .. }, _) => count.size(),
+            })
+            .sum();
+        size.max(1)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Ascii,
+    LittleEndian,
+    BigEndian,
+}
+
+#[derive(Debug)]
+struct Header {
+    format: Format,
+    elements: Vec<Element>,
+    /// Byte offset of the body.
+    body_offset: usize,
+    /// 1-based line of the body's first line (ASCII).
+    body_line: usize,
+}
+
+fn parse_error(path: &Path, line: Option<usize>, message: String) -> IoError {
+    IoError::Parse {
+        path: path.to_owned(),
+        line,
+        message,
+    }
+}
+
+/// Parses the header, which is ASCII lines up to `end_header`.
+fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
+    let mut offset = 0;
+    let mut line_no = 0;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        line_no += 1;
+        let err = |message: String| parse_error(path, Some(line_no), format!("header: {message}"));
+        let rest = &bytes[offset..];
+        let Some(end) = rest.iter().position(|&b| b == b'\n') else {
+            return Err(err(if line_no == 1 {
+                "the file is empty or is not a PLY file".into()
+            } else {
+                "the header has no `end_header` line".into()
+            }));
+        };
+        offset += end + 1;
+        let line = std::str::from_utf8(&rest[..end])
+            .map_err(|_| err("the line is not valid UTF-8".into()))?;
+        let line = line.strip_suffix('\r').unwrap_or(line);
+        if line_no == 1 {
+            if line != "ply" {
+                return Err(err(
+                    "the file does not start with `ply`; it is not a PLY file".into(),
+                ));
+            }
+            continue;
+        }
+        let mut words = line.split_ascii_whitespace();
+        let keyword = words.next();
+        let words: Vec<&str> = words.collect();
+        match (keyword, words.as_slice()) {
+            (Some("end_header"), []) => break,
+            (Some("comment" | "obj_info") | None, _) => {}
+            (Some("format"), [name, version]) => {
+                if format.is_some() {
+                    return Err(err("a second `format` line".into()));
+                }
+                if *version != "1.0" {
+                    return Err(err(format!("PLY version `{version}`; only 1.0 exists")));
+                }
+                format = Some(match *name {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::LittleEndian,
+                    "binary_big_endian" => Format::BigEndian,
+                    other => return Err(err(format!("unknown format `{other}`"))),
+                });
+            }
+            (Some("element"), [name, count]) => {
+                let count = count
+                    .parse()
+                    .map_err(|_| err(format!("element count `{count}` is not a whole number")))?;
+                if elements.iter().any(|e| e.name == *name) {
+                    return Err(err(format!("a second element named `{name}`")));
+                }
+                elements.push(Element {
+                    name: (*name).to_owned(),
+                    count,
+                    properties: Vec::new(),
+                });
+            }
+            (Some("property"), words) => {
+                let scalar = |name: &str| {
+                    Scalar::from_name(name).ok_or_else(|| err(format!("unknown type `{name}`")))
+                };
+                let (kind, name) = match words {
+                    ["list", count, item, name] => {
+                        let count = scalar(count)?;
+                        if !count.is_integer() {
+                            return Err(err(format!(
+                                "a list count must be an integer type, not `{}`",
+                                count.name()
+                            )));
+                        }
+                        let item = scalar(item)?;
+                        (Kind::List { count, item }, *name)
+                    }
+                    [ty, name] => (Kind::Scalar(scalar(ty)?), *name),
+                    _ => return Err(err(format!("cannot read the property line `{line}`"))),
+                };
+                let Some(element) = elements.last_mut() else {
+                    return Err(err("a property before any element".into()));
+                };
+                if element.property(name).is_some() {
+                    return Err(err(format!(
+                        "a second property `{name}` in element `{}`",
+                        element.name
+                    )));
+                }
+                element.properties.push(Property {
+                    name: name.to_owned(),
+                    kind,
+                });
+            }
+            _ => return Err(err(format!("cannot read the line `{line}`"))),
+        }
+    }
+    let format = format
+        .ok_or_else(|| parse_error(path, None, "header: there is no `format` line".into()))?;
+    Ok(Header {
+        format,
+        elements,
+        body_offset: offset,
+        body_line: line_no + 1,
+    })
+}
+
+/// What each element means to the reader.
+#[derive(Debug, Clone, Copy)]
+enum Role {
+    /// Property indices of x, y and z.
+    Vertex([usize; 3]),
+    /// Property index of the corner list.
+    Face(usize),
+    Skip,
+}
+
+fn roles(header: &Header, path: &Path) -> Result<Vec<Role>, IoError> {
+    let bad = |message: String| parse_error(path, None, format!("header: {message}"));
+    if !header.elements.iter().any(|e| e.name == "vertex") {
+        return Err(bad("there is no `vertex` element".into()));
+    }
+    header
+        .elements
+        .iter()
+        .map(|element| match element.name.as_str() {
+            "vertex" => {
+                let mut xyz = [0; 3];
+                for (slot, axis) in xyz.iter_mut().zip(["x", "y", "z"]) {
+                    let i = element
+                        .property(axis)
+                        .ok_or_else(|| bad(format!("the vertex element has no `{axis}`")))?;
+                    match element.properties[i].kind {
+                        Kind::Scalar(Scalar::F32 | Scalar::F64) => *slot = i,
+                        other => {
+                            return Err(bad(format!(
+                                "vertex `{axis}` is `{other}`; only float or double coordinates are read"
+                            )));
+                        }
+                    }
+                }
+                Ok(Role::Vertex(xyz))
+            }
+            "face" => {
+                let found: Vec<usize> = FACE_LIST_NAMES
+                    .iter()
+                    .filter_map(|n| element.property(n))
+                    .collect();
+                let &[i] = found.as_slice() else {
+                    return Err(bad(if found.is_empty() {
+                        "the face element has no `vertex_indices` (or `vertex_index`) list".into()
+                    } else {
+                        "the face element has both `vertex_indices` and `vertex_index`".into()
+                    }));
+                };
+                let property = &element.properties[i];
+                match property.kind {
+                    Kind::List { item, .. } if item.is_integer() => Ok(Role::Face(i)),
+                    other => Err(bad(format!(
+                        "face `{}` is `{other}`; it must be a list of integers",
+                        property.name
+                    ))),
+                }
+            }
+            _ => Ok(Role::Skip),
         })
-    }
+        .collect()
 }
 
-/// One face record: its corner list, in whichever of the fields its list
-/// type lands (`int` and `uint` lists, by far the most common, are filled in
-/// place without an extra copy).
-#[derive(Default)]
-struct FaceRecord {
-    as_i32: Vec<i32>,
-    as_u32: Vec<u32>,
-    /// `char`, `uchar`, `short` and `ushort` lists.
-    small: Vec<i64>,
+/// Where the record being read is, for errors.
+struct Place<'a> {
+    element: &'a Element,
+    record: usize,
 }
 
-fn is_face_list(name: &str) -> bool {
-    FACE_LIST_NAMES.contains(&name)
-}
-
-impl FaceRecord {
-    fn take<T: Into<i64>>(&mut self, name: &str, values: Vec<T>) -> PropertyAccessResult {
-        if !is_face_list(name) {
-            return PropertyAccessResult::Ignored;
-        }
-        self.small = values.into_iter().map(Into::into).collect();
-        PropertyAccessResult::Set
-    }
-
-    fn len(&self) -> usize {
-        self.as_i32.len() + self.as_u32.len() + self.small.len()
-    }
-
-    /// The corners, whichever list type the file used (only one field is filled).
-    fn corners(&self) -> impl Iterator<Item = i64> + '_ {
-        let i32s = self.as_i32.iter().map(|&v| i64::from(v));
-        let u32s = self.as_u32.iter().map(|&v| i64::from(v));
-        i32s.chain(u32s).chain(self.small.iter().copied())
-    }
-}
-
-impl PropertyAccess for FaceRecord {
-    fn new() -> Self {
-        Self::default()
-    }
-    fn begin_list_int(&mut self, name: &str, _len: usize) -> BeginList<'_, i32> {
-        if is_face_list(name) {
-            BeginList::Fill(&mut self.as_i32)
-        } else {
-            BeginList::UseSetter
-        }
-    }
-    fn begin_list_uint(&mut self, name: &str, _len: usize) -> BeginList<'_, u32> {
-        if is_face_list(name) {
-            BeginList::Fill(&mut self.as_u32)
-        } else {
-            BeginList::UseSetter
-        }
-    }
-    fn set_list_char(&mut self, name: &str, values: Vec<i8>) -> PropertyAccessResult {
-        self.take(name, values)
-    }
-    fn set_list_uchar(&mut self, name: &str, values: Vec<u8>) -> PropertyAccessResult {
-        self.take(name, values)
-    }
-    fn set_list_short(&mut self, name: &str, values: Vec<i16>) -> PropertyAccessResult {
-        self.take(name, values)
-    }
-    fn set_list_ushort(&mut self, name: &str, values: Vec<u16>) -> PropertyAccessResult {
-        self.take(name, values)
-    }
-}
-
-/// Splits a face into a triangle fan. `vertex_count` is `None` while the
-/// vertices have not been read yet (faces declared first); the indices are
-/// then checked by [`check_deferred`].
-fn push_fan(
-    face: &FaceRecord,
-    index: usize,
+/// Builds the mesh as records arrive, whatever the encoding.
+struct Builder<'a> {
+    mesh: PlyMesh,
+    /// Known once the vertex element has been read.
     vertex_count: Option<usize>,
-    triangles: &mut Vec<[u32; 3]>,
+    /// Only when faces come before vertices: the face of each triangle, for
+    /// checking its indices afterwards.
+    deferred_faces: Vec<usize>,
+    path: &'a Path,
+}
+
+impl Builder<'_> {
+    /// Adds one face as a triangle fan; `corners` yields the raw list values.
+    fn face(
+        &mut self,
+        index: usize,
+        corner_count: usize,
+        mut corners: impl FnMut() -> Result<i64, String>,
+    ) -> Result<(), String> {
+        if corner_count < 3 {
+            return Err(format!("{corner_count} corners; at least 3 are needed"));
+        }
+        let limit = self.vertex_count.unwrap_or(u32::MAX as usize + 1);
+        let vertex_count = self.vertex_count;
+        let mut next = || -> Result<u32, String> {
+            let c = corners()?;
+            match u32::try_from(c) {
+                Ok(v) if (v as usize) < limit => Ok(v),
+                _ => Err(match vertex_count {
+                    Some(n) => format!("vertex index {c} does not exist ({n} vertices)"),
+                    None => format!("vertex index {c} is not a valid index"),
+                }),
+            }
+        };
+        let first = next()?;
+        let mut previous = next()?;
+        for _ in 2..corner_count {
+            let corner = next()?;
+            self.mesh.triangles.push([first, previous, corner]);
+            previous = corner;
+        }
+        if vertex_count.is_none() {
+            let added = corner_count - 2;
+            self.deferred_faces
+                .resize(self.deferred_faces.len() + added, index);
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<PlyMesh, IoError> {
+        let n = self.mesh.positions.len();
+        let bad = self
+            .mesh
+            .triangles
+            .iter()
+            .zip(&self.deferred_faces)
+            .find_map(|(t, &f)| t.iter().find(|&&v| v as usize >= n).map(|&v| (f, v)));
+        match bad {
+            None => Ok(self.mesh),
+            Some((face, v)) => Err(parse_error(
+                self.path,
+                None,
+                format!("face {face}: vertex index {v} does not exist ({n} vertices)"),
+            )),
+        }
+    }
+}
+
+/// Reads binary scalars from the body.
+struct Binary<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    big_endian: bool,
+}
+
+impl Binary<'_> {
+    #[inline]
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let bytes = self
+            .bytes
+            .get(self.pos..self.pos + N)
+            .and_then(|b| <[u8; N]>::try_from(b).ok())
+            .ok_or_else(|| "the file ends inside this record".to_owned())?;
+        self.pos += N;
+        Ok(bytes)
+    }
+
+    #[inline]
+    fn float(&mut self, s: Scalar) -> Result<f64, String> {
+        let big = self.big_endian;
+        Ok(match s {
+            Scalar::F32 => {
+                let b = self.take::<4>()?;
+                f64::from(if big {
+                    f32::from_be_bytes(b)
+                } else {
+                    f32::from_le_bytes(b)
+                })
+            }
+            Scalar::F64 => {
+                let b = self.take::<8>()?;
+                if big {
+                    f64::from_be_bytes(b)
+                } else {
+                    f64::from_le_bytes(b)
+                }
+            }
+            integer => self.integer(integer)? as f64,
+        })
+    }
+
+    #[inline]
+    fn integer(&mut self, s: Scalar) -> Result<i64, String> {
+        let big = self.big_endian;
+        macro_rules! read {
+            ($t:ty, $n:literal) => {{
+                let b = self.take::<$n>()?;
+                i64::from(if big {
+                    <$t>::from_be_bytes(b)
+                } else {
+                    <$t>::from_le_bytes(b)
+                })
+            }};
+        }
+        Ok(match s {
+            Scalar::I8 => read!(i8, 1),
+            Scalar::U8 => read!(u8, 1),
+            Scalar::I16 => read!(i16, 2),
+            Scalar::U16 => read!(u16, 2),
+            Scalar::I32 => read!(i32, 4),
+            Scalar::U32 => read!(u32, 4),
+            Scalar::F32 | Scalar::F64 => return Err("a list count must be an integer".into()),
+        })
+    }
+
+    #[inline]
+    fn skip(&mut self, n: usize) -> Result<(), String> {
+        match self.pos.checked_add(n) {
+            Some(end) if end <= self.bytes.len() => {
+                self.pos = end;
+                Ok(())
+            }
+            _ => Err("the file ends inside this record".into()),
+        }
+    }
+
+    /// A list count, checked against the bytes left before anything is read.
+    #[inline]
+    fn list_count(&mut self, count: Scalar, item: Scalar) -> Result<usize, String> {
+        let n = self.integer(count)?;
+        let n = usize::try_from(n).map_err(|_| format!("negative list length {n}"))?;
+        let left = self.bytes.len() - self.pos;
+        if n.checked_mul(item.size()).is_none_or(|b| b > left) {
+            return Err(format!(
+                "a list of {n} values, but only {left} bytes are left"
+            ));
+        }
+        Ok(n)
+    }
+
+    fn record(
+        &mut self,
+        role: Role,
+        element: &Element,
+        index: usize,
+        out: &mut Builder,
+    ) -> Result<(), String> {
+        match role {
+            Role::Vertex(xyz) => {
+                let mut p = [0.0f64; 3];
+                for (i, property) in element.properties.iter().enumerate() {
+                    match property.kind {
+                        Kind::Scalar(s) => match xyz.iter().position(|&a| a == i) {
+                            Some(axis) => p[axis] = self.float(s)?,
+                            None => self.skip(s.size())?,
+                        },
+                        Kind::List { count, item } => {
+                            let n = self.list_count(count, item)?;
+                            self.skip(n * item.size())?;
+                        }
+                    }
+                }
+                // f32 -> f64 -> f32 is exact, so float files read back bit for bit.
+                out.mesh
+                    .positions
+                    .push(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            }
+            Role::Face(list) => {
+                for (i, property) in element.properties.iter().enumerate() {
+                    match property.kind {
+                        Kind::Scalar(s) => self.skip(s.size())?,
+                        Kind::List { count, item } => {
+                            let n = self.list_count(count, item)?;
+                            if i == list {
+                                out.face(index, n, || self.integer(item))?;
+                            } else {
+                                self.skip(n * item.size())?;
+                            }
+                        }
+                    }
+                }
+            }
+            Role::Skip => {
+                for property in &element.properties {
+                    match property.kind {
+                        Kind::Scalar(s) => self.skip(s.size())?,
+                        Kind::List { count, item } => {
+                            let n = self.list_count(count, item)?;
+                            self.skip(n * item.size())?;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Parses ASCII values of one record line.
+struct AsciiRecord<'a> {
+    values: std::str::SplitAsciiWhitespace<'a>,
+}
+
+impl<'a> AsciiRecord<'a> {
+    fn next(&mut self, what: &Property) -> Result<&'a str, String> {
+        self.values
+            .next()
+            .ok_or_else(|| format!("the line ends before `{}`", what.name))
+    }
+
+    fn integer(&mut self, s: Scalar, what: &Property) -> Result<i64, String> {
+        let text = self.next(what)?;
+        let (lo, hi) = s.integer_range();
+        match text.parse::<i64>() {
+            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+            _ => Err(format!(
+                "`{}` value `{text}` is not a {}",
+                what.name,
+                s.name()
+            )),
+        }
+    }
+
+    fn float(&mut self, s: Scalar, what: &Property) -> Result<f64, String> {
+        let text = self.next(what)?;
+        let bad = || format!("`{}` value `{text}` is not a number", what.name);
+        match s {
+            // Parsed as f32 directly so that text written from f32 reads back bit for bit.
+            Scalar::F32 => text.parse::<f32>().map(f64::from).map_err(|_| bad()),
+            Scalar::F64 => text.parse::<f64>().map_err(|_| bad()),
+            integer => self.integer(integer, what).map(|v| v as f64),
+        }
+    }
+
+    fn list_count(&mut self, count: Scalar, what: &Property) -> Result<usize, String> {
+        let n = self.integer(count, what)?;
+        usize::try_from(n).map_err(|_| format!("`{}` has negative length {n}", what.name))
+    }
+
+    /// Reads past one value of any kind, checking it parses.
+    fn skip(&mut self, property: &Property) -> Result<(), String> {
+        match property.kind {
+            Kind::Scalar(s) => self.float(s, property).map(drop),
+            Kind::List { count, item } => {
+                let n = self.list_count(count, property)?;
+                for _ in 0..n {
+                    self.float(item, property)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn record(
+        mut self,
+        role: Role,
+        element: &Element,
+        index: usize,
+        out: &mut Builder,
+    ) -> Result<(), String> {
+        match role {
+            Role::Vertex(xyz) => {
+                let mut p = [0.0f64; 3];
+                for (i, property) in element.properties.iter().enumerate() {
+                    match (property.kind, xyz.iter().position(|&a| a == i)) {
+                        (Kind::Scalar(s), Some(axis)) => p[axis] = self.float(s, property)?,
+                        _ => self.skip(property)?,
+                    }
+                }
+                out.mesh
+                    .positions
+                    .push(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            }
+            Role::Face(list) => {
+                for (i, property) in element.properties.iter().enumerate() {
+                    match property.kind {
+                        Kind::List { count, item } if i == list => {
+                            let n = self.list_count(count, property)?;
+                            out.face(index, n, || self.integer(item, property))?;
+                        }
+                        _ => self.skip(property)?,
+                    }
+                }
+            }
+            Role::Skip => {
+                for property in &element.properties {
+                    self.skip(property)?;
+                }
+            }
+        }
+        match self.values.next() {
+            None => Ok(()),
+            Some(extra) => Err(format!(
+                "the line has more values than `{}` declares (from `{extra}`)",
+                element.name
+            )),
+        }
+    }
+}
+
+/// Refuses a count the rest of the file cannot hold, before allocating for it.
+fn check_count(
+    element: &Element,
+    format: Format,
+    remaining: usize,
     path: &Path,
 ) -> Result<(), IoError> {
-    let bad = |message: String| IoError::Parse {
-        path: path.to_owned(),
-        line: None,
-        message: format!("face {index}: {message}"),
-    };
-    if face.len() < 3 {
-        return Err(bad(format!("{} corners; at least 3 are needed", face.len())));
+    match element.count.checked_mul(element.min_record_bytes(format)) {
+        Some(n) if n <= remaining => Ok(()),
+        _ => Err(parse_error(
+            path,
+            None,
+            format!(
+                "the header declares {} `{}` records but only {remaining} bytes follow",
+                element.count, element.name
+            ),
+        )),
     }
-    let limit = vertex_count.unwrap_or(u32::MAX as usize + 1);
-    let mut corners = face.corners().map(|c| match u32::try_from(c) {
-        Ok(v) if (v as usize) < limit => Ok(v),
-        _ => Err(bad(match vertex_count {
-            Some(n) => format!("vertex index {c} does not exist ({n} vertices)"),
-            None => format!("vertex index {c} is not a valid index"),
-        })),
-    });
-    let (Some(first), Some(mut previous)) = (corners.next(), corners.next()) else {
-        return Err(bad("fewer than 3 corners".into()));
+}
+
+fn reserve(out: &mut Builder, role: Role, count: usize) {
+    match role {
+        Role::Vertex(_) => out.mesh.positions.reserve_exact(count),
+        Role::Face(_) => out.mesh.triangles.reserve(count),
+        Role::Skip => {}
+    }
+}
+
+fn parse_binary(
+    bytes: &[u8],
+    header: &Header,
+    roles: &[Role],
+    out: &mut Builder,
+) -> Result<(), IoError> {
+    let mut body = Binary {
+        bytes,
+        pos: header.body_offset,
+        big_endian: header.format == Format::BigEndian,
     };
-    let first = first?;
-    for corner in corners {
-        let corner = corner?;
-        triangles.push([first, previous?, corner]);
-        previous = Ok(corner);
+    for (element, &role) in header.elements.iter().zip(roles) {
+        check_count(element, header.format, bytes.len() - body.pos, out.path)?;
+        reserve(out, role, element.count);
+        for index in 0..element.count {
+            let start = body.pos;
+            body.record(role, element, index, out).map_err(|message| {
+                let place = Place {
+                    element,
+                    record: index,
+                };
+                binary_error(out.path, &place, start, &message)
+            })?;
+        }
+        if let Role::Vertex(_) = role {
+            out.vertex_count = Some(element.count);
+        }
+    }
+    let extra = bytes.len() - body.pos;
+    if extra > 0 {
+        return Err(parse_error(
+            out.path,
+            None,
+            format!("{extra} bytes follow the last record the header declares"),
+        ));
     }
     Ok(())
 }
 
-/// Checks triangles read before the vertices; `face_of` maps each triangle to its face.
-fn check_deferred(
-    triangles: &[[u32; 3]],
-    face_of: &[usize],
-    vertex_count: usize,
-    path: &Path,
+fn binary_error(path: &Path, place: &Place, byte: usize, message: &str) -> IoError {
+    parse_error(
+        path,
+        None,
+        format!(
+            "{} {} of {} (byte {byte}): {message}",
+            place.element.name, place.record, place.element.count
+        ),
+    )
+}
+
+fn parse_ascii(
+    bytes: &[u8],
+    header: &Header,
+    roles: &[Role],
+    out: &mut Builder,
 ) -> Result<(), IoError> {
-    let bad = triangles
-        .iter()
-        .zip(face_of)
-        .find_map(|(t, &f)| t.iter().find(|&&v| v as usize >= vertex_count).map(|&v| (f, v)));
-    match bad {
-        None => Ok(()),
-        Some((face, v)) => Err(IoError::Parse {
-            path: path.to_owned(),
-            line: None,
-            message: format!("face {face}: vertex index {v} does not exist ({vertex_count} vertices)"),
-        }),
-    }
-}
-
-/// A record of an element that does not matter to tracking.
-struct Skipped;
-
-impl PropertyAccess for Skipped {
-    fn new() -> Self {
-        Self
-    }
-}
-
-/// Bytes a scalar takes in a binary body.
-fn scalar_size(t: &ScalarType) -> usize {
-    match t {
-        ScalarType::Char | ScalarType::UChar => 1,
-        ScalarType::Short | ScalarType::UShort => 2,
-        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
-        ScalarType::Double => 8,
-    }
-}
-
-fn is_integer(t: &ScalarType) -> bool {
-    !matches!(t, ScalarType::Float | ScalarType::Double)
-}
-
-/// The fewest bytes one record of `element` can take: binary scalars and list
-/// counts have fixed sizes; in ASCII every property is at least one character
-/// and a separator. Never 0, so a count larger than the file is always caught.
-fn min_record_bytes(element: &ElementDef, encoding: Encoding) -> usize {
-    let size: usize = element
-        .properties
-        .values()
-        .map(|p| match (&p.data_type, encoding) {
-            (_, Encoding::Ascii) => 2,
-            (PropertyType::Scalar(t), _) => scalar_size(t),
-            (PropertyType::List(count, _), _) => scalar_size(count),
-        })
-        .sum();
-    size.max(1)
-}
-
-/// Flattens the crate's multi-line messages into one line.
-fn one_line(message: &str) -> String {
-    message
-        .split(['\n', '\t'])
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// What the vertex and face elements look like, checked against the header
-/// before the body is read.
-struct Layout {
-    vertex: String,
-    face: Option<String>,
-}
-
-fn check_header(header: &Header, header_text: &str, path: &Path) -> Result<Layout, IoError> {
-    let bad = |message: String| IoError::Parse {
-        path: path.to_owned(),
-        line: None,
-        message,
+    let mut pos = header.body_offset;
+    let mut line_no = header.body_line - 1;
+    // The next line holding any value, with its number.
+    let mut next_line = |pos: &mut usize| -> Option<(usize, &[u8])> {
+        while *pos < bytes.len() {
+            let rest = &bytes[*pos..];
+            let end = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+            *pos += (end + 1).min(rest.len());
+            line_no += 1;
+            let line = &rest[..end];
+            if !line.iter().all(u8::is_ascii_whitespace) {
+                return Some((line_no, line));
+            }
+        }
+        None
     };
-    // The crate keys elements and properties by name, so a repeated name would
-    // silently merge two declarations and misalign the body: refuse it.
-    let declared = |word: &str| {
-        header_text
-            .lines()
-            .filter(|l| l.split_ascii_whitespace().next() == Some(word))
-            .count()
-    };
-    let properties: usize = header.elements.values().map(|e| e.properties.len()).sum();
-    if declared("element") != header.elements.len() || declared("property") != properties {
-        return Err(bad(
-            "the header declares an element or property name twice".into(),
+    for (element, &role) in header.elements.iter().zip(roles) {
+        check_count(element, header.format, bytes.len() - pos, out.path)?;
+        reserve(out, role, element.count);
+        for index in 0..element.count {
+            let Some((line, text)) = next_line(&mut pos) else {
+                return Err(parse_error(
+                    out.path,
+                    None,
+                    format!(
+                        "the file ends before {} {index} of {}",
+                        element.name, element.count
+                    ),
+                ));
+            };
+            let at_line = |message: String| {
+                parse_error(
+                    out.path,
+                    Some(line),
+                    format!("{} {index}: {message}", element.name),
+                )
+            };
+            let text = std::str::from_utf8(text)
+                .map_err(|_| at_line("the line is not valid UTF-8".into()))?;
+            let record = AsciiRecord {
+                values: text.split_ascii_whitespace(),
+            };
+            record.record(role, element, index, out).map_err(at_line)?;
+        }
+        if let Role::Vertex(_) = role {
+            out.vertex_count = Some(element.count);
+        }
+    }
+    if let Some((line, _)) = next_line(&mut pos) {
+        return Err(parse_error(
+            out.path,
+            Some(line),
+            "values follow the last record the header declares".into(),
         ));
     }
-    let vertex = header
-        .elements
-        .get("vertex")
-        .ok_or_else(|| bad("the header has no `vertex` element".into()))?;
-    for axis in ["x", "y", "z"] {
-        match vertex.properties.get(axis).map(|p| &p.data_type) {
-            Some(PropertyType::Scalar(ScalarType::Float | ScalarType::Double)) => {}
-            Some(other) => {
-                return Err(bad(format!(
-                    "vertex property `{axis}` is {other:?}; only float or double coordinates are read"
-                )));
-            }
-            None => return Err(bad(format!("the vertex element has no `{axis}` property"))),
-        }
-    }
-    let face = match header.elements.get("face") {
-        None => None,
-        Some(face) => {
-            let list = FACE_LIST_NAMES
-                .iter()
-                .find_map(|n| face.properties.get(*n))
-                .ok_or_else(|| {
-                    bad("the face element has no `vertex_indices` (or `vertex_index`) list".into())
-                })?;
-            match &list.data_type {
-                PropertyType::List(count, value) if is_integer(count) && is_integer(value) => {}
-                other => {
-                    return Err(bad(format!(
-                        "face property `{}` is {other:?}; it must be a list of integers",
-                        list.name
-                    )));
-                }
-            }
-            if FACE_LIST_NAMES
-                .iter()
-                .all(|n| face.properties.contains_key(*n))
-            {
-                return Err(bad(
-                    "the face element has both `vertex_indices` and `vertex_index`".into(),
-                ));
-            }
-            Some(face.name.clone())
-        }
-    };
-    Ok(Layout {
-        vertex: vertex.name.clone(),
-        face,
-    })
-}
-
-/// Reads records one at a time from either encoding, so errors can say where.
-struct Body<'a> {
-    bytes: &'a [u8],
-    /// Byte offset of the next unread record.
-    offset: usize,
-    /// 1-based line of the next record (ASCII only).
-    line: usize,
-    encoding: Encoding,
-    path: &'a Path,
-}
-
-impl Body<'_> {
-    fn error(&self, element: &ElementDef, index: usize, message: &str) -> IoError {
-        let message = one_line(message);
-        match self.encoding {
-            Encoding::Ascii => IoError::Parse {
-                path: self.path.to_owned(),
-                line: Some(self.line),
-                message: format!("{} {index}: {message}", element.name),
-            },
-            _ => IoError::Parse {
-                path: self.path.to_owned(),
-                line: None,
-                message: format!(
-                    "{} {index} of {} (byte {}): {message}",
-                    element.name, element.count, self.offset
-                ),
-            },
-        }
-    }
-
-    /// Refuses a count the rest of the file cannot hold, before allocating for it.
-    fn check_count(&self, element: &ElementDef) -> Result<(), IoError> {
-        let remaining = self.bytes.len() - self.offset;
-        let needed = element
-            .count
-            .checked_mul(min_record_bytes(element, self.encoding));
-        match needed {
-            Some(n) if n <= remaining => Ok(()),
-            _ => Err(IoError::Parse {
-                path: self.path.to_owned(),
-                line: None,
-                message: format!(
-                    "the header declares {} `{}` records but only {remaining} bytes follow the header",
-                    element.count, element.name
-                ),
-            }),
-        }
-    }
-
-    fn record<E: PropertyAccess>(
-        &mut self,
-        parser: &Parser<E>,
-        element: &ElementDef,
-        index: usize,
-    ) -> Result<E, IoError> {
-        let rest = &self.bytes[self.offset..];
-        match self.encoding {
-            Encoding::Ascii => {
-                let end = rest
-                    .iter()
-                    .position(|&b| b == b'\n')
-                    .map_or(rest.len(), |i| i + 1);
-                if end == 0 {
-                    return Err(self.error(element, index, "the file ends early"));
-                }
-                let text = std::str::from_utf8(&rest[..end])
-                    .map_err(|_| self.error(element, index, "the line is not valid UTF-8"))?;
-                let record = parser
-                    .read_ascii_element(text, element)
-                    .map_err(|e| self.error(element, index, &e.to_string()))?;
-                self.offset += end;
-                self.line += 1;
-                Ok(record)
-            }
-            encoding => {
-                let mut cursor = Cursor::new(rest);
-                let record = if encoding == Encoding::BinaryBigEndian {
-                    parser.read_big_endian_element(&mut cursor, element)
-                } else {
-                    parser.read_little_endian_element(&mut cursor, element)
-                };
-                let record = record.map_err(|e| {
-                    let message = if e.kind() == std::io::ErrorKind::UnexpectedEof {
-                        "the file ends inside this record".to_owned()
-                    } else {
-                        e.to_string()
-                    };
-                    self.error(element, index, &message)
-                })?;
-                // The cursor never moves past the slice, so this stays in bounds.
-                self.offset += usize::try_from(cursor.position()).unwrap_or(rest.len());
-                Ok(record)
-            }
-        }
-    }
+    Ok(())
 }
 
 /// Parses a PLY file's bytes; `path` is used in errors only.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<PlyMesh, IoError> {
-    let mut reader = Reader::new(Cursor::new(bytes));
-    let header = Parser::<Skipped>::new()
-        .read_header(&mut reader)
-        .map_err(|e| IoError::Parse {
-            path: path.to_owned(),
-            line: e.line(),
-            message: format!("header: {}", one_line(&e.to_string())),
-        })?;
-    let header_len = usize::try_from(reader.get_ref().position())
-        .unwrap_or(bytes.len())
-        .min(bytes.len());
-    let header_text = String::from_utf8_lossy(&bytes[..header_len]);
-    let layout = check_header(&header, &header_text, path)?;
-
-    let mut body = Body {
-        bytes,
-        offset: header_len,
-        line: header_text.lines().count() + 1,
-        encoding: header.encoding,
+    let header = parse_header(bytes, path)?;
+    let roles = roles(&header, path)?;
+    let mut out = Builder {
+        mesh: PlyMesh::default(),
+        vertex_count: None,
+        deferred_faces: Vec::new(),
         path,
     };
-    let mut mesh = PlyMesh::default();
-    let mut vertex_count = None;
-    // Filled only when faces come before vertices: the face of each triangle.
-    let mut deferred_faces: Vec<usize> = Vec::new();
-    let (vertices, faces, skipped) = (
-        Parser::<VertexRecord>::new(),
-        Parser::<FaceRecord>::new(),
-        Parser::<Skipped>::new(),
-    );
-    for element in header.elements.values() {
-        body.check_count(element)?;
-        if element.name == layout.vertex {
-            mesh.positions.reserve_exact(element.count);
-            for i in 0..element.count {
-                let [x, y, z] = body.record(&vertices, element, i)?.xyz;
-                mesh.positions.push(Vec3::new(x as f32, y as f32, z as f32));
-            }
-            vertex_count = Some(element.count);
-        } else if layout.face.as_deref() == Some(element.name.as_str()) {
-            mesh.triangles.reserve(element.count);
-            for i in 0..element.count {
-                let face = body.record(&faces, element, i)?;
-                let before = mesh.triangles.len();
-                push_fan(&face, i, vertex_count, &mut mesh.triangles, path)?;
-                if vertex_count.is_none() {
-                    deferred_faces.resize(deferred_faces.len() + mesh.triangles.len() - before, i);
-                }
-            }
-        } else {
-            for i in 0..element.count {
-                body.record(&skipped, element, i)?;
-            }
-        }
+    match header.format {
+        Format::Ascii => parse_ascii(bytes, &header, &roles, &mut out)?,
+        Format::LittleEndian | Format::BigEndian => parse_binary(bytes, &header, &roles, &mut out)?,
     }
-    if !deferred_faces.is_empty() {
-        check_deferred(&mesh.triangles, &deferred_faces, mesh.positions.len(), path)?;
-    }
-    Ok(mesh)
+    out.finish()
 }
 
 /// Reads one PLY file.
@@ -547,7 +893,8 @@ pub fn ply_bytes(positions: &[Vec3], triangles: &[[u32; 3]], encoding: PlyEncodi
         PlyEncoding::BinaryLittleEndian | PlyEncoding::BinaryBigEndian => {
             let big = encoding == PlyEncoding::BinaryBigEndian;
             out.reserve(positions.len() * 12 + triangles.len() * 13);
-            let mut put = |v: [u8; 4], le: [u8; 4]| out.extend_from_slice(if big { &v } else { &le });
+            let mut put =
+                |v: [u8; 4], le: [u8; 4]| out.extend_from_slice(if big { &v } else { &le });
             for p in positions {
                 for c in p.to_array() {
                     put(c.to_be_bytes(), c.to_le_bytes());
@@ -556,7 +903,11 @@ pub fn ply_bytes(positions: &[Vec3], triangles: &[[u32; 3]], encoding: PlyEncodi
             for tri in triangles {
                 out.push(3);
                 for &i in tri {
-                    out.extend_from_slice(&if big { i.to_be_bytes() } else { i.to_le_bytes() });
+                    out.extend_from_slice(&if big {
+                        i.to_be_bytes()
+                    } else {
+                        i.to_le_bytes()
+                    });
                 }
             }
         }

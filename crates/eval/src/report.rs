@@ -1,0 +1,1 @@
+//! Accuracy report harness (in progress).

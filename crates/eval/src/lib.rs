@@ -1,10 +1,23 @@
 //! Scores voltrack results against synthetic ground truth.
 //!
-//! [`evaluate`] reads a truth folder (`meta.json`, `truth/joints.csv`, `truth/points.csv`) and a result
-//! folder (`joints.csv`, `points.csv`), matches them frame by frame and joint by joint and returns the
-//! joint-centre and surface-point errors with their summaries. The [`write`] module writes `errors.csv`,
-//! `summary.csv` and the text table, [`plot`] draws the PNG charts, and [`report`] runs a matrix of
-//! generated cases through a tracker and tabulates the scores.
+//! [`evaluate`] reads a truth root and a result folder, matches them frame by frame and joint by joint
+//! and returns the joint-centre and surface-point errors with their summaries:
+//!
+//! - truth root: `meta.json` ([`TruthMeta`]), `truth/joints.csv` (`frame,time,joint,x,y,z`, every skin
+//!   joint, every frame) and `truth/points.csv` (`frame,time,joint,point,x,y,z`, the true position of each
+//!   calibrated surface point);
+//! - result folder (as `voltrack track` writes it): `joints.csv` (`frame,time,joint,x,y,z`) and
+//!   `points.csv` (`frame,time,joint,point,x,y,z,snap_distance`), `point` being `a` or `b`.
+//!
+//! Coordinates are metres; errors are reported in millimetres and as a percentage of `height_m`. Each
+//! summary ([`ErrorStats`]) holds RMSE, mean, median, 95th percentile (linear between ranks), maximum and
+//! the error-growth ratio: the mean over the last 10 % of frames divided by the mean over the first
+//! 10 %, the latter floored at [`GROWTH_FLOOR_MM`] because the first frames sit next to the calibration
+//! and can have almost no error.
+//!
+//! The [`mod@write`] module writes `errors.csv`, `summary.csv` and `summary.txt` (the [`table`]), [`plot`]
+//! draws the PNG charts with a bundled font, and [`report`] runs a matrix of generated cases through a
+//! tracker and tabulates their scores.
 
 mod error;
 mod evaluate;

@@ -77,7 +77,8 @@ pub fn read_points(
                 line,
                 field: "point",
                 value: text.to_string(),
-                expected: "`a` or `b`",
+                // The exporter names a joint's extra pairs `a1`, `b1`, ...; one pair per joint is scored.
+                expected: "`a` or `b` (one point pair per joint is scored)",
             }),
         }
     })

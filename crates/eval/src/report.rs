@@ -5,6 +5,23 @@
 //! (or two closures wrapped by [`runner`]). A truth is generated once per character, segment length and
 //! noise level and shared by every method. A case that fails at any stage is recorded with its message
 //! and the report carries on.
+//!
+//! ```
+//! use std::path::Path;
+//! use voltrack_eval::report::{CaseError, CaseSpec, Matrix, TruthSpec, format_report, run_report, runner};
+//!
+//! let work = tempfile::tempdir()?;
+//! let mut steps = runner(
+//!     // Wire the generator here: write `meta.json`, `truth/` and the OBJ frames into `dir`.
+//!     |truth: &TruthSpec, dir: &Path| -> Result<(), CaseError> { Err(format!("{} not generated", truth.slug()).into()) },
+//!     // Wire the tracker here: track the frames in `truth_dir`, write `joints.csv` and `points.csv` into `out`.
+//!     |_case: &CaseSpec, _truth_dir: &Path, _out: &Path| -> Result<(), CaseError> { Ok(()) },
+//! );
+//! let report = run_report(&Matrix::standard(&["paper"]), work.path(), &mut steps)?;
+//! assert_eq!(report.outcomes.len(), 18);
+//! assert!(format_report(&report).contains("0 of 18 cases scored"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -513,4 +530,21 @@ pub fn write_report_csv(report: &Report, path: &Path) -> Result<(), EvalError> {
         }
         out.flush()
     })
+}
+
+/// File name of the report table.
+pub const REPORT_TABLE_FILE: &str = "report.txt";
+/// File name of the report CSV.
+pub const REPORT_CSV_FILE: &str = "report.csv";
+
+/// Writes `report.txt` ([`format_report`]) and `report.csv` ([`write_report_csv`]) into `dir`, creating it
+/// if needed; returns the two paths.
+pub fn write_report_outputs(report: &Report, dir: &Path) -> Result<[PathBuf; 2], EvalError> {
+    std::fs::create_dir_all(dir).map_err(|e| EvalError::io(dir, e))?;
+    let table = dir.join(REPORT_TABLE_FILE);
+    let csv = dir.join(REPORT_CSV_FILE);
+    let text = format_report(report);
+    write_atomic(&table, |w| w.write_all(text.as_bytes()))?;
+    write_report_csv(report, &csv)?;
+    Ok([table, csv])
 }

@@ -9,7 +9,7 @@ use common::Scene;
 use voltrack_eval::ErrorStats;
 use voltrack_eval::report::{
     CaseError, CaseFailure, CaseOutcome, CaseScore, CaseSpec, Matrix, REPORT_HEADER, Report, Stage,
-    TruthSpec, format_report, run_report, runner, write_report_csv,
+    TruthSpec, format_report, run_report, runner, write_report_outputs,
 };
 
 fn small_matrix(methods: &[&str]) -> Matrix {
@@ -122,8 +122,8 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     assert_eq!(table.lines().count(), 16 + 7);
     assert!(table.contains("6 of 16 cases scored"), "{table}");
 
-    let csv_path = work.path().join("report.csv");
-    write_report_csv(&report, &csv_path).unwrap();
+    let [table_path, csv_path] = write_report_outputs(&report, &work.path().join("out")).unwrap();
+    assert_eq!(std::fs::read_to_string(table_path).unwrap(), table);
     let mut reader = csv::Reader::from_path(&csv_path).unwrap();
     let header: Vec<String> = reader
         .headers()

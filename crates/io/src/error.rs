@@ -57,4 +57,14 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+    /// An Alembic archive is malformed, or lacks what the reader needs.
+    #[error("{path}: {at}: {message}", path = path.display())]
+    Alembic {
+        /// The archive.
+        path: PathBuf,
+        /// Where in the archive: an object path, a property (`/xf/mesh .geom/P`), or `archive`.
+        at: String,
+        /// What is wrong.
+        message: String,
+    },
 }

@@ -2,11 +2,13 @@
 //!
 //! Every format implements [`FrameSource`]; the Load stage only sees that trait.
 
+mod alembic;
 mod error;
 mod source;
 mod topology;
 mod validate;
 
+pub use alembic::{AlembicArchive, AlembicMesh, AlembicSource};
 pub use error::IoError;
 pub use source::FrameSource;
 pub use topology::TopologyTracker;

@@ -133,7 +133,8 @@ impl Property {
         } else if self.first_changed == 0 && self.last_changed == 0 {
             1
         } else {
-            self.last_changed - self.first_changed + 2
+            // Checked on reading: first_changed <= last_changed + 1.
+            self.last_changed + 2 - self.first_changed
         }
     }
 
@@ -143,7 +144,7 @@ impl Property {
         if fc == 0 && lc == 0 || i < fc {
             0
         } else if i >= lc {
-            lc - fc + 1
+            lc + 1 - fc
         } else {
             i - fc + 1
         }
@@ -486,7 +487,9 @@ impl AlembicArchive {
             }
             if p.num_samples > 0
                 && !(p.first_changed == 0 && p.last_changed == 0)
-                && (p.first_changed > p.last_changed || p.last_changed >= p.num_samples)
+                // A single non-constant sample gives first = 1, last = 0.
+                && (p.first_changed > p.last_changed.saturating_add(1)
+                    || p.last_changed >= p.num_samples)
             {
                 return Err(format!(
                     "changed indices {}..{} do not fit {} samples",

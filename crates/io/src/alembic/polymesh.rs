@@ -167,9 +167,10 @@ impl AlembicArchive {
 /// Decodes `f32 x 3` positions, moved into world space by `world` when given.
 pub(crate) fn decode_positions(bytes: &[u8], world: Option<&DMat4>, out: &mut Vec<Vec3>) {
     out.clear();
-    out.reserve(bytes.len() / 12);
-    let f = |c: &[u8], k: usize| f32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
-    let points = bytes.chunks_exact(12).map(|c| Vec3::new(f(c, 0), f(c, 4), f(c, 8)));
+    // Whole 12-byte chunks only; a partial tail was rejected when the sample was read.
+    let (chunks, _) = bytes.as_chunks::<12>();
+    let f = |c: &[u8; 12], k: usize| f32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]);
+    let points = chunks.iter().map(|c| Vec3::new(f(c, 0), f(c, 4), f(c, 8)));
     match world {
         None => out.extend(points),
         Some(m) => out.extend(points.map(|p| m.transform_point3(p.as_dvec3()).as_vec3())),
@@ -186,11 +187,13 @@ pub(crate) fn triangulate(
     out: &mut Vec<[u32; 3]>,
 ) -> Result<(), String> {
     out.clear();
-    let index_count = face_indices.len() / 4;
+    let (indices, _) = face_indices.as_chunks::<4>();
+    let (counts, _) = face_counts.as_chunks::<4>();
+    let index_count = indices.len();
     let mut corners = 0usize;
     let mut triangles = 0usize;
-    for (face, c) in face_counts.chunks_exact(4).enumerate() {
-        let n = i32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+    for (face, &c) in counts.iter().enumerate() {
+        let n = i32::from_le_bytes(c);
         let n = usize::try_from(n).map_err(|_| format!("face {face} has {n} corners"))?;
         corners = corners.saturating_add(n);
         triangles += n.saturating_sub(2);
@@ -207,26 +210,30 @@ pub(crate) fn triangulate(
     }
     // Negative indices become huge as u32, so one comparison checks both ends.
     let limit = u32::try_from(vertex_count).unwrap_or(u32::MAX);
-    let index = |k: usize| {
-        let b = &face_indices[4 * k..4 * k + 4];
-        u32::from_le_bytes([b[0], b[1], b[2], b[3]])
-    };
-    if let Some(k) = (0..index_count).find(|&k| index(k) >= limit) {
+    if let Some((k, &bad)) = indices
+        .iter()
+        .enumerate()
+        .find(|&(_, &i)| u32::from_le_bytes(i) >= limit)
+    {
         return Err(format!(
             "face index {k} is {} but the mesh has {vertex_count} vertices",
-            index(k) as i32
+            i32::from_le_bytes(bad)
         ));
     }
     out.reserve(triangles);
-    let mut start = 0usize;
-    for c in face_counts.chunks_exact(4) {
+    let mut rest = indices;
+    for &c in counts {
         // Checked above: non-negative, and the running sum stays within the indices.
-        let n = i32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize;
-        let first = index(start);
-        for k in 1..n.saturating_sub(1) {
-            out.push([first, index(start + k + 1), index(start + k)]);
+        let (face, tail) = rest.split_at(i32::from_le_bytes(c) as usize);
+        rest = tail;
+        if let [first, others @ ..] = face {
+            let first = u32::from_le_bytes(*first);
+            out.extend(
+                others
+                    .windows(2)
+                    .map(|w| [first, u32::from_le_bytes(w[1]), u32::from_le_bytes(w[0])]),
+            );
         }
-        start += n;
     }
     Ok(())
 }

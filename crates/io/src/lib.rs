@@ -18,6 +18,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod alembic;
 mod atomic;
 pub mod calibration;
 pub mod demo;
@@ -33,6 +34,7 @@ mod source;
 mod topology;
 mod validate;
 
+pub use alembic::{AlembicArchive, AlembicMesh, AlembicSource};
 pub use atomic::write_atomically;
 pub use calibration::{AnchorSpec, Calibration, JointCalibration};
 pub use error::IoError;

@@ -24,6 +24,8 @@ enum Command {
     Track(commands::track::TrackArgs),
     /// Generate a small built-in sequence, track it and print a summary.
     Demo(commands::demo::DemoArgs),
+    /// Score a tracking result against ground truth: errors, summary, plots.
+    Eval(commands::eval::EvalArgs),
 }
 
 fn init_logging(verbose: u8) {
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Track(args) => commands::track::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Eval(args) => commands::eval::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -296,15 +296,10 @@ impl Pipeline {
     /// Like [`run`](Self::run), telling `reporter` about every frame.
     pub fn run_with(&mut self, reporter: &dyn Reporter) -> Result<usize, PipelineError> {
         let mut frames = 0;
-        loop {
-            match self.step()? {
-                Step::Frame(frame) => {
-                    frames += 1;
-                    let hint = self.world.resource::<SequenceClock>().frame_count_hint;
-                    reporter.on_frame(frame, hint);
-                }
-                Step::Finished => break,
-            }
+        while let Step::Frame(frame) = self.step()? {
+            frames += 1;
+            let hint = self.world.resource::<SequenceClock>().frame_count_hint;
+            reporter.on_frame(frame, hint);
         }
         reporter.on_finish(frames);
         Ok(frames)

@@ -170,7 +170,12 @@ impl DemoLimb {
             // Rings are spaced along the arm, the caps sampled by angle so they stay round.
             let u = (i as f32 + 0.35 * s_jitter).clamp(0.5, along as f32 - 0.5) / along as f32;
             let s = -SHOULDER_RADIUS_M + u * span;
-            let twist = angle_offset + if i % 2 == 0 { 0.0 } else { PI / around as f32 };
+            let twist = angle_offset
+                + if i.is_multiple_of(2) {
+                    0.0
+                } else {
+                    PI / around as f32
+                };
             for j in 0..around {
                 params.push((s, twist + TAU * j as f32 / around as f32));
             }
@@ -192,7 +197,7 @@ impl DemoLimb {
                     ring(i + 1, j + 1),
                 );
                 // Alternate the quad diagonal with the rebuild so connectivity differs.
-                if (i + j + rebuild as usize) % 2 == 0 {
+                if (i + j + rebuild as usize).is_multiple_of(2) {
                     triangles.push([a, b, d]);
                     triangles.push([a, d, c]);
                 } else {
@@ -222,11 +227,7 @@ impl DemoLimb {
     }
 
     fn rebuild_index(&self, frame: usize) -> u64 {
-        if self.remesh_every == 0 {
-            0
-        } else {
-            (frame / self.remesh_every) as u64
-        }
+        frame.checked_div(self.remesh_every).unwrap_or(0) as u64
     }
 
     /// Frame `frame` of the sequence.

@@ -148,11 +148,11 @@ pub fn open_sequence(input: &Path, options: &OpenOptions) -> Result<Box<dyn Fram
     match format {
         SequenceFormat::Obj => per_file(Box::new(ObjSequence::open(input, options.fps)?)),
         SequenceFormat::Ply => per_file(Box::new(PlySequence::open(input, options.fps)?)),
-        // TODO(alembic): connect `crate::alembic::AlembicSource::open(input, options.object.as_deref())`.
-        SequenceFormat::Alembic => Err(unsupported(
+        // Sample times come from the archive, so `fps` is not used.
+        SequenceFormat::Alembic => Ok(Box::new(crate::AlembicSource::open(
             input,
-            "Alembic archives cannot be opened yet".into(),
-        )),
+            options.object.as_deref(),
+        )?)),
         // TODO(gltf): connect `crate::gltf::GltfSource` (`.glb` / `.gltf`).
         SequenceFormat::Gltf => Err(unsupported(input, "glTF files cannot be opened yet".into())),
     }
@@ -265,8 +265,11 @@ mod tests {
             .to_string();
         assert!(e.contains("an object (`body`) can only be chosen"), "{e}");
         touch(dir.path(), "take.abc");
-        let e = open_sequence(&dir.path().join("take.abc"), &OpenOptions::new(30.0));
-        assert!(matches!(e, Err(IoError::Unsupported { .. })));
+        let e = open_sequence(&dir.path().join("take.abc"), &OpenOptions::new(30.0))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("take.abc"), "{e}");
         touch(dir.path(), "scan.gltf");
         let e = open_sequence(&dir.path().join("scan.gltf"), &OpenOptions::new(30.0));
         assert!(matches!(e, Err(IoError::Unsupported { .. })));

@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::{Context as _, Result, bail};
 use voltrack::core::{StageTimings, TrackSystems};
 use voltrack::export::{Trajectories, write_all};
-use voltrack::io::{Calibration, DecodeStats, FrameSource, ObjSequence};
+use voltrack::io::{Calibration, DecodeStats, FrameSource, OpenOptions, open_sequence};
 use voltrack::{Method, TrackerBuilder};
 
 use crate::progress::BarReporter;
@@ -29,7 +29,8 @@ impl From<MethodArg> for Method {
 /// Arguments of `voltrack track`.
 #[derive(clap::Args, Debug)]
 pub struct TrackArgs {
-    /// A folder of OBJ frames, a glob (`take/f_*.obj`) or one file.
+    /// The sequence: a folder of OBJ or PLY frames, a glob (`take/f_*.obj`),
+    /// or an Alembic archive (`take.abc`).
     pub input: PathBuf,
     /// The calibration file (RON): the vertex pair around each joint.
     #[arg(long, short)]
@@ -37,9 +38,13 @@ pub struct TrackArgs {
     /// Where to write joints.csv, points.csv and trajectories.json.
     #[arg(long, short)]
     pub out: PathBuf,
-    /// Frames per second of the sequence (frame i is at i / fps seconds).
+    /// Frames per second of a file sequence (frame i is at i / fps seconds);
+    /// Alembic archives carry their own sample times.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
+    /// The mesh to track in an archive that holds several (`/performer/body`).
+    #[arg(long)]
+    pub object: Option<String>,
     /// The tracking method.
     #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
     pub method: MethodArg,
@@ -57,9 +62,13 @@ pub fn ensure_writable(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Opens the sequence at `input`.
-pub fn open_input(input: &Path, fps: f64) -> Result<Box<dyn FrameSource>> {
-    Ok(Box::new(ObjSequence::open(input, fps)?))
+/// Opens the sequence at `input` in whichever format it is.
+pub fn open_input(input: &Path, fps: f64, object: Option<&str>) -> Result<Box<dyn FrameSource>> {
+    let options = OpenOptions {
+        fps,
+        object: object.map(str::to_owned),
+    };
+    Ok(open_sequence(input, &options)?)
 }
 
 /// Prints one line per joint: frames and the largest snap distance of its points.
@@ -103,7 +112,7 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
-    let source = open_input(&args.input, args.fps)?;
+    let source = open_input(&args.input, args.fps, args.object.as_deref())?;
     if source.frame_count_hint().is_some_and(|n| n < 2) {
         bail!(
             "{}: the sequence has fewer than two frames; tracking needs at least two",

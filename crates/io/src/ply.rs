@@ -591,6 +591,18 @@ impl Binary<'_> {
     }
 }
 
+fn parse_integer(text: &str, s: Scalar, what: &Property) -> Result<i64, String> {
+    let (lo, hi) = s.integer_range();
+    match text.parse::<i64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "`{}` value `{text}` is not a {}",
+            what.name,
+            s.name()
+        )),
+    }
+}
+
 /// Parses ASCII values of one record line.
 struct AsciiRecord<'a> {
     values: std::str::SplitAsciiWhitespace<'a>,
@@ -605,15 +617,7 @@ impl<'a> AsciiRecord<'a> {
 
     fn integer(&mut self, s: Scalar, what: &Property) -> Result<i64, String> {
         let text = self.next(what)?;
-        let (lo, hi) = s.integer_range();
-        match text.parse::<i64>() {
-            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
-            _ => Err(format!(
-                "`{}` value `{text}` is not a {}",
-                what.name,
-                s.name()
-            )),
-        }
+        parse_integer(text, s, what)
     }
 
     fn float(&mut self, s: Scalar, what: &Property) -> Result<f64, String> {
@@ -623,7 +627,7 @@ impl<'a> AsciiRecord<'a> {
             // Parsed as f32 directly so that text written from f32 reads back bit for bit.
             Scalar::F32 => text.parse::<f32>().map(f64::from).map_err(|_| bad()),
             Scalar::F64 => text.parse::<f64>().map_err(|_| bad()),
-            integer => self.integer(integer, what).map(|v| v as f64),
+            integer => parse_integer(text, integer, what).map(|v| v as f64),
         }
     }
 
@@ -1000,5 +1004,91 @@ impl FrameSource for PlySequence {
             .map(|d| d.display().to_string())
             .unwrap_or_default();
         format!("{} PLY files in {dir}", self.files.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<PlyMesh, IoError> {
+        parse_ply(text.as_bytes(), Path::new("t.ply"))
+    }
+
+    const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
+
+    #[test]
+    fn indices_of_faces_read_before_vertices_are_checked_afterwards() {
+        let head = format!(
+            "ply\nformat ascii 1.0\nelement face 2\nproperty list uchar int vertex_indices\n\
+             element vertex 3\n{XYZ}end_header\n"
+        );
+        let ok = parse(&format!("{head}3 0 1 2\n4 2 1 0 1\n0 0 0\n1 0 0\n0 1 0\n")).unwrap();
+        assert_eq!(ok.triangles, [[0, 1, 2], [2, 1, 0], [2, 0, 1]]);
+        let e = parse(&format!("{head}3 0 1 2\n4 2 1 0 3\n0 0 0\n1 0 0\n0 1 0\n")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply: face 1: vertex index 3 does not exist (3 vertices)"
+        );
+    }
+
+    #[test]
+    fn an_element_without_properties_cannot_claim_more_records_than_bytes() {
+        // Zero-size records would otherwise make a huge count a very long loop.
+        let e = parse(&format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex 0\n{XYZ}element nothing 1000000\nend_header\n"
+        ))
+        .unwrap_err();
+        assert!(e.to_string().contains("1000000 `nothing` records"), "{e}");
+    }
+
+    #[test]
+    fn header_structure_errors_name_the_line() {
+        let e = parse("ply\nformat ascii 1.0\nproperty float x\nend_header\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:3: header: a property before any element"
+        );
+        let e =
+            parse("ply\nformat ascii 1.0\nelement f 1\nproperty list float int v\nend_header\n")
+                .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:4: header: a list count must be an integer type, not `float`"
+        );
+        let e = parse("ply\nformat ascii 2.0\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:2: header: PLY version `2.0`; only 1.0 exists"
+        );
+        let e = parse("ply\nelement vertex 0\nend_header\n").unwrap_err();
+        assert_eq!(e.to_string(), "t.ply: header: there is no `format` line");
+        let e = parse(&format!(
+            "ply\nformat ascii 1.0\nelement vertex 0\n{XYZ}element vertex 0\nend_header\n"
+        ))
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:7: header: a second element named `vertex`"
+        );
+    }
+
+    #[test]
+    fn type_names_and_their_aliases() {
+        for (a, b) in [
+            ("char", "int8"),
+            ("uchar", "uint8"),
+            ("short", "int16"),
+            ("ushort", "uint16"),
+            ("int", "int32"),
+            ("uint", "uint32"),
+            ("float", "float32"),
+            ("double", "float64"),
+        ] {
+            let s = Scalar::from_name(a).unwrap();
+            assert_eq!(Scalar::from_name(b), Some(s));
+            assert_eq!(s.name(), a);
+        }
+        assert_eq!(Scalar::from_name("int64"), None);
     }
 }

@@ -157,15 +157,21 @@ impl Element {
 
     /// The fewest bytes one record can take: binary scalars and list counts
     /// have fixed sizes; in ASCII every value is at least one character and a
-    /// separator. Never 0, so a count larger than the file is always caught.
-    fn min_record_bytes(&self, format: Format) -> usize {
+    /// separator. A face list (`face_list`) holds at least 3 corners. Never 0,
+    /// so a count larger than the file is always caught.
+    fn min_record_bytes(&self, format: Format, face_list: Option<usize>) -> usize {
         let size: usize = self
             .properties
             .iter()
-            .map(|p| match (p.kind, format) {
-                (_, Format::Ascii) => 2,
-                (Kind::Scalar(s), _) => s.size(),
-                (Kind::List { count, .. }, _) => count.size(),
+            .enumerate()
+            .map(|(i, p)| {
+                let corners = if face_list == Some(i) { 3 } else { 0 };
+                match (p.kind, format) {
+                    (Kind::Scalar(_), Format::Ascii) => 2,
+                    (Kind::List { .. }, Format::Ascii) => 2 * (1 + corners),
+                    (Kind::Scalar(s), _) => s.size(),
+                    (Kind::List { count, item }, _) => count.size() + corners * item.size(),
+                }
             })
             .sum();
         size.max(1)
@@ -367,12 +373,6 @@ fn roles(header: &Header, path: &Path) -> Result<Vec<Role>, IoError> {
         .collect()
 }
 
-/// Where the record being read is, for errors.
-struct Place<'a> {
-    element: &'a Element,
-    record: usize,
-}
-
 /// Builds the mesh as records arrive, whatever the encoding.
 struct Builder<'a> {
     mesh: PlyMesh,
@@ -504,7 +504,7 @@ impl Binary<'_> {
             Scalar::U16 => read!(u16, 2),
             Scalar::I32 => read!(i32, 4),
             Scalar::U32 => read!(u32, 4),
-            Scalar::F32 | Scalar::F64 => return Err("a list count must be an integer".into()),
+            Scalar::F32 | Scalar::F64 => return Err("an integer was expected".into()),
         })
     }
 
@@ -700,12 +700,22 @@ impl<'a> AsciiRecord<'a> {
 /// Refuses a count the rest of the file cannot hold, before allocating for it.
 fn check_count(
     element: &Element,
+    role: Role,
     format: Format,
     remaining: usize,
     path: &Path,
 ) -> Result<(), IoError> {
-    match element.count.checked_mul(element.min_record_bytes(format)) {
-        Some(n) if n <= remaining => Ok(()),
+    let face_list = match role {
+        Role::Face(list) => Some(list),
+        _ => None,
+    };
+    // The last ASCII line may lack its newline.
+    let slack = usize::from(format == Format::Ascii);
+    match element
+        .count
+        .checked_mul(element.min_record_bytes(format, face_list))
+    {
+        Some(n) if n <= remaining + slack => Ok(()),
         _ => Err(parse_error(
             path,
             None,
@@ -737,17 +747,18 @@ fn parse_binary(
         big_endian: header.format == Format::BigEndian,
     };
     for (element, &role) in header.elements.iter().zip(roles) {
-        check_count(element, header.format, bytes.len() - body.pos, out.path)?;
+        check_count(
+            element,
+            role,
+            header.format,
+            bytes.len() - body.pos,
+            out.path,
+        )?;
         reserve(out, role, element.count);
         for index in 0..element.count {
             let start = body.pos;
-            body.record(role, element, index, out).map_err(|message| {
-                let place = Place {
-                    element,
-                    record: index,
-                };
-                binary_error(out.path, &place, start, &message)
-            })?;
+            body.record(role, element, index, out)
+                .map_err(|message| binary_error(out.path, element, index, start, &message))?;
         }
         if let Role::Vertex(_) = role {
             out.vertex_count = Some(element.count);
@@ -764,13 +775,19 @@ fn parse_binary(
     Ok(())
 }
 
-fn binary_error(path: &Path, place: &Place, byte: usize, message: &str) -> IoError {
+fn binary_error(
+    path: &Path,
+    element: &Element,
+    record: usize,
+    byte: usize,
+    message: &str,
+) -> IoError {
     parse_error(
         path,
         None,
         format!(
-            "{} {} of {} (byte {byte}): {message}",
-            place.element.name, place.record, place.element.count
+            "{} {record} of {} (byte {byte}): {message}",
+            element.name, element.count
         ),
     )
 }
@@ -798,7 +815,7 @@ fn parse_ascii(
         None
     };
     for (element, &role) in header.elements.iter().zip(roles) {
-        check_count(element, header.format, bytes.len() - pos, out.path)?;
+        check_count(element, role, header.format, bytes.len() - pos, out.path)?;
         reserve(out, role, element.count);
         for index in 0..element.count {
             let Some((line, text)) = next_line(&mut pos) else {

@@ -233,6 +233,8 @@ fn malformed_files_name_the_line_or_the_record() {
                   property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
     let body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
     assert!(parse(format!("{header}{body}").as_bytes()).is_ok());
+    // The smallest records, and no newline after the last one.
+    assert!(parse(format!("{header}0 0 0\n1 0 0\n0 1 0\n3 0 1 2").as_bytes()).is_ok());
     assert_eq!(
         err(format!("{header}0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n").as_bytes()),
         "t.ply:11: vertex 1: `y` value `zero` is not a number"
@@ -246,8 +248,14 @@ fn malformed_files_name_the_line_or_the_record() {
         "t.ply:10: vertex 0: the line has more values than `vertex` declares (from `9`)"
     );
     assert_eq!(
-        err(format!("{header}0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes()),
+        err(format!("{header}0 0 0\n1 0 0\n0 1 0\n2 0 1  \n").as_bytes()),
         "t.ply:13: face 0: 2 corners; at least 3 are needed"
+    );
+    // Every face has at least 3 corners, so a header claiming more faces than
+    // that leaves room for is refused up front.
+    assert_eq!(
+        err(format!("{header}0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes()),
+        "t.ply: the header declares 1 `face` records but only 6 bytes follow"
     );
     assert_eq!(
         err(format!("{header}0 0 0\n1 0 0\n0 1 0\n3 0 1 -2\n").as_bytes()),
@@ -297,9 +305,33 @@ fn binary_errors_name_the_element_and_record() {
         err(&full[..body + 2 * 12 + 5]),
         "t.ply: the header declares 5 `vertex` records but only 29 bytes follow"
     );
-    // Cut inside the last face.
-    let e = err(&full[..full.len() - 1]);
-    assert!(e.starts_with("t.ply: face 3 of 4 (byte"), "{e}");
+    // Cut inside the last face: faces vary in size, so this is found while reading.
+    let quad = [positions.clone(), vec![Vec3::ONE]].concat();
+    let mut b = binary(
+        &String::from_utf8_lossy(&full[..body]).replace("vertex 5", "vertex 6"),
+        false,
+    );
+    for p in &quad {
+        b.f32(p.x).f32(p.y).f32(p.z);
+    }
+    for t in &triangles {
+        b.u8(3).u32(t[0]).u32(t[1]).u32(t[2]);
+    }
+    b.out.truncate(b.out.len() - 13);
+    b.u8(4).u32(0).u32(1).u32(2).u32(5);
+    assert_eq!(parse(&b.out).unwrap().triangles.len(), 5);
+    let e = err(&b.out[..b.out.len() - 1]);
+    assert_eq!(
+        e,
+        format!(
+            "t.ply: face 3 of 4 (byte {}): a list of 4 values, but only 15 bytes are left",
+            b.out.len() - 17
+        )
+    );
+    assert_eq!(
+        err(&full[..full.len() - 1]),
+        "t.ply: the header declares 4 `face` records but only 51 bytes follow"
+    );
     // A corner pointing past the vertices.
     let mut bad = full.clone();
     let last = bad.len() - 4;
@@ -344,7 +376,7 @@ fn counts_larger_than_the_file_are_refused_before_allocating() {
     for _ in 0..9 {
         b.f32(0.0);
     }
-    b.u32(u32::MAX).u32(0);
+    b.u32(u32::MAX).u32(0).u32(0).u32(0);
     let e = err(&b.out);
     assert!(
         e.contains("face 0 of 1") && e.contains("a list of 4294967295 values"),

@@ -7,10 +7,12 @@
 //! polygons are split into triangle fans.
 //!
 //! The reader is this module's own, not `ply-rs` 0.1.3 or its maintained fork
-//! `ply-rs-bw`: the original panics on an element count that overflows, and the
-//! fork, though correct, builds every record through name-keyed setters and
-//! decoded a 65k-triangle binary frame about twenty times slower than reading
-//! the same bytes directly (see `benches/decode.rs`, where it runs as the peer).
+//! `ply-rs-bw` 4.0.1: the original panics on an element count that overflows,
+//! and the fork, though correct and panic-free, hands over every value through
+//! name-keyed setters and a heap list per face. On a 65k-triangle frame it was
+//! about 4 times slower (binary) and 3 times slower (ASCII) than this reader
+//! even with record types written for it, and about 30 times slower with its
+//! generic records (`benches/decode.rs`, where it runs as the peer).
 //! The fork is kept as a test oracle. The reader is strict: every count in the
 //! header is checked against the bytes that follow before anything is
 //! allocated, ASCII records are one per line with exactly the declared values,

@@ -18,10 +18,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod alembic;
 mod atomic;
 pub mod calibration;
+pub mod demo;
 mod error;
 mod load;
+mod memory;
 pub mod obj;
 pub mod open;
 pub mod ply;
@@ -31,14 +34,16 @@ mod source;
 mod topology;
 mod validate;
 
+pub use alembic::{AlembicArchive, AlembicMesh, AlembicSource};
 pub use atomic::write_atomically;
 pub use calibration::{AnchorSpec, Calibration, JointCalibration};
 pub use error::IoError;
-pub use load::{FrameFeed, LoadPlugin, load_next_frame};
+pub use load::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};
+pub use memory::MemorySource;
 pub use obj::{ObjSequence, read_obj, write_obj};
 pub use open::{OpenOptions, SequenceFormat, detect_format, open_sequence};
 pub use ply::{PlyEncoding, PlySequence, read_ply, write_ply};
-pub use prefetch::Prefetch;
+pub use prefetch::{DecodeTime, Prefetch};
 pub use source::FrameSource;
 pub use topology::TopologyTracker;
 pub use validate::validate_frame;

@@ -7,10 +7,12 @@
 //! polygons are split into triangle fans.
 //!
 //! The reader is this module's own, not `ply-rs` 0.1.3 or its maintained fork
-//! `ply-rs-bw`: the original panics on an element count that overflows, and the
-//! fork, though correct, builds every record through name-keyed setters and
-//! decoded a 65k-triangle binary frame about twenty times slower than reading
-//! the same bytes directly (see `benches/decode.rs`, where it runs as the peer).
+//! `ply-rs-bw` 4.0.1: the original panics on an element count that overflows,
+//! and the fork, though correct and panic-free, hands over every value through
+//! name-keyed setters and a heap list per face. On a 65k-triangle frame it was
+//! about 4 times slower (binary) and 3 times slower (ASCII) than this reader
+//! even with record types written for it, and about 30 times slower with its
+//! generic records (`benches/decode.rs`, where it runs as the peer).
 //! The fork is kept as a test oracle. The reader is strict: every count in the
 //! header is checked against the bytes that follow before anything is
 //! allocated, ASCII records are one per line with exactly the declared values,
@@ -157,15 +159,21 @@ impl Element {
 
     /// The fewest bytes one record can take: binary scalars and list counts
     /// have fixed sizes; in ASCII every value is at least one character and a
-    /// separator. Never 0, so a count larger than the file is always caught.
-    fn min_record_bytes(&self, format: Format) -> usize {
+    /// separator. A face list (`face_list`) holds at least 3 corners. Never 0,
+    /// so a count larger than the file is always caught.
+    fn min_record_bytes(&self, format: Format, face_list: Option<usize>) -> usize {
         let size: usize = self
             .properties
             .iter()
-            .map(|p| match (p.kind, format) {
-                (_, Format::Ascii) => 2,
-                (Kind::Scalar(s), _) => s.size(),
-                (Kind::List { count, .. }, _) => count.size(),
+            .enumerate()
+            .map(|(i, p)| {
+                let corners = if face_list == Some(i) { 3 } else { 0 };
+                match (p.kind, format) {
+                    (Kind::Scalar(_), Format::Ascii) => 2,
+                    (Kind::List { .. }, Format::Ascii) => 2 * (1 + corners),
+                    (Kind::Scalar(s), _) => s.size(),
+                    (Kind::List { count, item }, _) => count.size() + corners * item.size(),
+                }
             })
             .sum();
         size.max(1)
@@ -367,12 +375,6 @@ fn roles(header: &Header, path: &Path) -> Result<Vec<Role>, IoError> {
         .collect()
 }
 
-/// Where the record being read is, for errors.
-struct Place<'a> {
-    element: &'a Element,
-    record: usize,
-}
-
 /// Builds the mesh as records arrive, whatever the encoding.
 struct Builder<'a> {
     mesh: PlyMesh,
@@ -504,7 +506,7 @@ impl Binary<'_> {
             Scalar::U16 => read!(u16, 2),
             Scalar::I32 => read!(i32, 4),
             Scalar::U32 => read!(u32, 4),
-            Scalar::F32 | Scalar::F64 => return Err("a list count must be an integer".into()),
+            Scalar::F32 | Scalar::F64 => return Err("an integer was expected".into()),
         })
     }
 
@@ -591,6 +593,18 @@ impl Binary<'_> {
     }
 }
 
+fn parse_integer(text: &str, s: Scalar, what: &Property) -> Result<i64, String> {
+    let (lo, hi) = s.integer_range();
+    match text.parse::<i64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "`{}` value `{text}` is not a {}",
+            what.name,
+            s.name()
+        )),
+    }
+}
+
 /// Parses ASCII values of one record line.
 struct AsciiRecord<'a> {
     values: std::str::SplitAsciiWhitespace<'a>,
@@ -605,15 +619,7 @@ impl<'a> AsciiRecord<'a> {
 
     fn integer(&mut self, s: Scalar, what: &Property) -> Result<i64, String> {
         let text = self.next(what)?;
-        let (lo, hi) = s.integer_range();
-        match text.parse::<i64>() {
-            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
-            _ => Err(format!(
-                "`{}` value `{text}` is not a {}",
-                what.name,
-                s.name()
-            )),
-        }
+        parse_integer(text, s, what)
     }
 
     fn float(&mut self, s: Scalar, what: &Property) -> Result<f64, String> {
@@ -623,7 +629,7 @@ impl<'a> AsciiRecord<'a> {
             // Parsed as f32 directly so that text written from f32 reads back bit for bit.
             Scalar::F32 => text.parse::<f32>().map(f64::from).map_err(|_| bad()),
             Scalar::F64 => text.parse::<f64>().map_err(|_| bad()),
-            integer => self.integer(integer, what).map(|v| v as f64),
+            integer => parse_integer(text, integer, what).map(|v| v as f64),
         }
     }
 
@@ -696,12 +702,22 @@ impl<'a> AsciiRecord<'a> {
 /// Refuses a count the rest of the file cannot hold, before allocating for it.
 fn check_count(
     element: &Element,
+    role: Role,
     format: Format,
     remaining: usize,
     path: &Path,
 ) -> Result<(), IoError> {
-    match element.count.checked_mul(element.min_record_bytes(format)) {
-        Some(n) if n <= remaining => Ok(()),
+    let face_list = match role {
+        Role::Face(list) => Some(list),
+        _ => None,
+    };
+    // The last ASCII line may lack its newline.
+    let slack = usize::from(format == Format::Ascii);
+    match element
+        .count
+        .checked_mul(element.min_record_bytes(format, face_list))
+    {
+        Some(n) if n <= remaining + slack => Ok(()),
         _ => Err(parse_error(
             path,
             None,
@@ -733,17 +749,18 @@ fn parse_binary(
         big_endian: header.format == Format::BigEndian,
     };
     for (element, &role) in header.elements.iter().zip(roles) {
-        check_count(element, header.format, bytes.len() - body.pos, out.path)?;
+        check_count(
+            element,
+            role,
+            header.format,
+            bytes.len() - body.pos,
+            out.path,
+        )?;
         reserve(out, role, element.count);
         for index in 0..element.count {
             let start = body.pos;
-            body.record(role, element, index, out).map_err(|message| {
-                let place = Place {
-                    element,
-                    record: index,
-                };
-                binary_error(out.path, &place, start, &message)
-            })?;
+            body.record(role, element, index, out)
+                .map_err(|message| binary_error(out.path, element, index, start, &message))?;
         }
         if let Role::Vertex(_) = role {
             out.vertex_count = Some(element.count);
@@ -760,13 +777,19 @@ fn parse_binary(
     Ok(())
 }
 
-fn binary_error(path: &Path, place: &Place, byte: usize, message: &str) -> IoError {
+fn binary_error(
+    path: &Path,
+    element: &Element,
+    record: usize,
+    byte: usize,
+    message: &str,
+) -> IoError {
     parse_error(
         path,
         None,
         format!(
-            "{} {} of {} (byte {byte}): {message}",
-            place.element.name, place.record, place.element.count
+            "{} {record} of {} (byte {byte}): {message}",
+            element.name, element.count
         ),
     )
 }
@@ -794,7 +817,7 @@ fn parse_ascii(
         None
     };
     for (element, &role) in header.elements.iter().zip(roles) {
-        check_count(element, header.format, bytes.len() - pos, out.path)?;
+        check_count(element, role, header.format, bytes.len() - pos, out.path)?;
         reserve(out, role, element.count);
         for index in 0..element.count {
             let Some((line, text)) = next_line(&mut pos) else {
@@ -1000,5 +1023,91 @@ impl FrameSource for PlySequence {
             .map(|d| d.display().to_string())
             .unwrap_or_default();
         format!("{} PLY files in {dir}", self.files.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<PlyMesh, IoError> {
+        parse_ply(text.as_bytes(), Path::new("t.ply"))
+    }
+
+    const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
+
+    #[test]
+    fn indices_of_faces_read_before_vertices_are_checked_afterwards() {
+        let head = format!(
+            "ply\nformat ascii 1.0\nelement face 2\nproperty list uchar int vertex_indices\n\
+             element vertex 3\n{XYZ}end_header\n"
+        );
+        let ok = parse(&format!("{head}3 0 1 2\n4 2 1 0 1\n0 0 0\n1 0 0\n0 1 0\n")).unwrap();
+        assert_eq!(ok.triangles, [[0, 1, 2], [2, 1, 0], [2, 0, 1]]);
+        let e = parse(&format!("{head}3 0 1 2\n4 2 1 0 3\n0 0 0\n1 0 0\n0 1 0\n")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply: face 1: vertex index 3 does not exist (3 vertices)"
+        );
+    }
+
+    #[test]
+    fn an_element_without_properties_cannot_claim_more_records_than_bytes() {
+        // Zero-size records would otherwise make a huge count a very long loop.
+        let e = parse(&format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex 0\n{XYZ}element nothing 1000000\nend_header\n"
+        ))
+        .unwrap_err();
+        assert!(e.to_string().contains("1000000 `nothing` records"), "{e}");
+    }
+
+    #[test]
+    fn header_structure_errors_name_the_line() {
+        let e = parse("ply\nformat ascii 1.0\nproperty float x\nend_header\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:3: header: a property before any element"
+        );
+        let e =
+            parse("ply\nformat ascii 1.0\nelement f 1\nproperty list float int v\nend_header\n")
+                .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:4: header: a list count must be an integer type, not `float`"
+        );
+        let e = parse("ply\nformat ascii 2.0\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:2: header: PLY version `2.0`; only 1.0 exists"
+        );
+        let e = parse("ply\nelement vertex 0\nend_header\n").unwrap_err();
+        assert_eq!(e.to_string(), "t.ply: header: there is no `format` line");
+        let e = parse(&format!(
+            "ply\nformat ascii 1.0\nelement vertex 0\n{XYZ}element vertex 0\nend_header\n"
+        ))
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.ply:7: header: a second element named `vertex`"
+        );
+    }
+
+    #[test]
+    fn type_names_and_their_aliases() {
+        for (a, b) in [
+            ("char", "int8"),
+            ("uchar", "uint8"),
+            ("short", "int16"),
+            ("ushort", "uint16"),
+            ("int", "int32"),
+            ("uint", "uint32"),
+            ("float", "float32"),
+            ("double", "float64"),
+        ] {
+            let s = Scalar::from_name(a).unwrap();
+            assert_eq!(Scalar::from_name(b), Some(s));
+            assert_eq!(s.name(), a);
+        }
+        assert_eq!(Scalar::from_name("int64"), None);
     }
 }

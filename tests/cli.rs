@@ -127,7 +127,10 @@ fn bad_input_gets_a_clear_error_and_no_output() {
     );
     let empty = tmp.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
-    assert_fails(&track(&empty, &calibration, &out), "no OBJ/PLY/ABC/GLB/GLTF files found");
+    assert_fails(
+        &track(&empty, &calibration, &out),
+        "no OBJ/PLY/ABC/GLB/GLTF files found",
+    );
 
     // An OBJ that does not parse: the file and the line.
     let broken = tmp.path().join("broken");

@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::leaf_collapser::collapse;
@@ -15,7 +15,7 @@ use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::ploc::PlocBuilder;
 
 use crate::ray::{intersect_a, ray_is_valid};
-use crate::triangle::closest_point_a;
+use crate::triangle::{closest_point_a, closest_point_d};
 use crate::validate::{validate_mesh, validate_positions};
 use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 
@@ -418,24 +418,68 @@ impl TriangleBvh {
     fn closest<S: NodeStack>(&self, stack: &mut S, p: Vec3A, max_dist: f32) -> Option<SurfaceHit> {
         let nodes = &self.bvh.nodes;
         let root = nodes.first()?;
+        let pd = DVec3::from(Vec3::from(p));
+        let exact_d2 = |slot: usize| {
+            let [a, b, c] = self.slot_corners[slot].map(|v| DVec3::from(Vec3::from(v)));
+            let (q, w) = closest_point_d(pd, a, b, c);
+            (pd.distance_squared(q), q, w)
+        };
         let mut best_d2 = max_dist * max_dist;
-        let mut best: Option<(Vec3A, Vec3A, usize)> = None;
+        let mut best: Option<usize> = None;
+        // f64 distance of `best`, computed only when a near tie needs it.
+        let mut best_exact: Option<f64> = None;
+        // An f32 closest point is off by a few ulps of the coordinates, which
+        // is large next to a small distance. Triangles (and nodes) within that
+        // slack of the best stay in play, and a near tie is settled in f64
+        // rather than by f32 rounding.
+        let scale = p.abs().max_element()
+            + root
+                .aabb()
+                .max
+                .abs()
+                .max(root.aabb().min.abs())
+                .max_element();
+        let slack = TIE_ULPS * f32::EPSILON * scale;
+        let bound = |d2: f32| {
+            let d = d2.sqrt() + slack;
+            d * d
+        };
+        let clear_win = |d2: f32, best_d2: f32| {
+            let d = (best_d2.sqrt() - slack).max(0.0);
+            d2 < d * d
+        };
 
         let mut node = root;
         let mut node_d2 = box_distance_squared(root.aabb(), p);
         loop {
-            if node_d2 <= best_d2 {
+            if node_d2 <= bound(best_d2) {
                 if node.is_leaf() {
                     let first = node.first_index as usize;
                     let slots = first..first + node.prim_count as usize;
                     for (offset, &[a, b, c]) in self.slot_corners[slots].iter().enumerate() {
-                        let (q, w) = closest_point_a(p, a, b, c);
+                        let (q, _) = closest_point_a(p, a, b, c);
                         let d2 = p.distance_squared(q);
-                        // `<=` only before the first hit: a surface at exactly
-                        // max_dist is found, later ties keep the first triangle.
-                        if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
-                            best_d2 = d2;
-                            best = Some((q, w, first + offset));
+                        let slot = first + offset;
+                        match best {
+                            // `<=` before the first hit: a surface at exactly
+                            // max_dist is found.
+                            None if d2 <= best_d2 => {
+                                (best, best_d2, best_exact) = (Some(slot), d2, None);
+                            }
+                            None => {}
+                            Some(_) if clear_win(d2, best_d2) => {
+                                (best, best_d2, best_exact) = (Some(slot), d2, None);
+                            }
+                            Some(current) if d2 <= bound(best_d2) => {
+                                let incumbent =
+                                    *best_exact.get_or_insert_with(|| exact_d2(current).0);
+                                let challenger = exact_d2(slot).0;
+                                if challenger < incumbent {
+                                    (best, best_d2, best_exact) =
+                                        (Some(slot), d2, Some(challenger));
+                                }
+                            }
+                            Some(_) => {}
                         }
                     }
                 } else {
@@ -447,11 +491,11 @@ impl TriangleBvh {
                         std::mem::swap(&mut near_id, &mut far_id);
                         std::mem::swap(&mut near_d2, &mut far_d2);
                     }
-                    if far_d2 <= best_d2 {
+                    if far_d2 <= bound(best_d2) {
                         // Node ids fit u32: obvhs stores them as u32.
                         stack.push((far_d2, far_id as u32));
                     }
-                    if near_d2 <= best_d2 {
+                    if near_d2 <= bound(best_d2) {
                         node = &nodes[near_id];
                         node_d2 = near_d2;
                         continue;
@@ -467,14 +511,25 @@ impl TriangleBvh {
             }
         }
 
-        best.map(|(q, w, slot)| SurfaceHit {
-            point: q.into(),
-            triangle: self.bvh.primitive_indices[slot],
-            barycentric: w.into(),
-            distance: best_d2.sqrt(),
+        best.map(|slot| {
+            // The winner is recomputed in f64, so the point does not depend on
+            // how the walk rounded: another correct implementation lands on
+            // the same f32 point (the published predictor amplifies any
+            // difference from frame to frame).
+            let (d2, q, w) = exact_d2(slot);
+            SurfaceHit {
+                point: q.as_vec3(),
+                triangle: self.bvh.primitive_indices[slot],
+                barycentric: w.as_vec3(),
+                distance: d2.sqrt() as f32,
+            }
         })
     }
 }
+
+/// Distances within this many f32 ulps of the coordinates' magnitude count as
+/// tied in the f32 walk and are compared in f64.
+const TIE_ULPS: f32 = 16.0;
 
 impl SurfaceQuery for TriangleBvh {
     fn project_point_with_max_dist(&self, point: Vec3, max_dist: f32) -> Option<SurfaceHit> {

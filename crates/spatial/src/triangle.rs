@@ -7,7 +7,7 @@
 //! of dot products, which cancel catastrophically on sliver triangles and then
 //! snap points to the wrong edge.
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 
 /// A triangle is treated as a segment set when sin² of its corner angle at `a`
 /// is below this (sin θ < 1e-6): its area is then under the f32 noise of its edges.
@@ -36,108 +36,124 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Triangle
     }
 }
 
-/// [`closest_point_on_triangle`] on SIMD vectors: returns (point, barycentric).
-#[inline]
-pub(crate) fn closest_point_a(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> (Vec3A, Vec3A) {
-    let ab = b - a;
-    let ac = c - a;
-    let n = ab.cross(ac);
-    let nn = n.length_squared();
-    let ab2 = ab.length_squared();
-    let ac2 = ac.length_squared();
-    if nn.is_nan() || nn <= DEGENERATE_SIN2 * ab2 * ac2 {
-        return closest_on_edges(p, a, b, c);
-    }
+// One body for both precisions: the f32 walk over the BVH picks the triangle,
+// the f64 version refines the winner so results do not depend on how an
+// implementation happens to round.
+macro_rules! closest_point_impl {
+    ($module:ident, $name:ident, $v:ty, $s:ty) => {
+        pub(crate) mod $module {
+            use super::*;
 
-    // Vertex region A.
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return (a, Vec3A::X);
-    }
-    // Vertex region B.
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return (b, Vec3A::Y);
-    }
-    // Edge region AB.
-    let vc = n.dot(ap.cross(bp));
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let t = (d1 / ab2).clamp(0.0, 1.0);
-        return (a + ab * t, Vec3A::new(1.0 - t, t, 0.0));
-    }
-    // Vertex region C.
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return (c, Vec3A::Z);
-    }
-    // Edge region AC.
-    let vb = n.dot(cp.cross(ap));
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let t = (d2 / ac2).clamp(0.0, 1.0);
-        return (a + ac * t, Vec3A::new(1.0 - t, 0.0, t));
-    }
-    // Edge region BC.
-    let va = n.dot(bp.cross(cp));
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let bc = c - b;
-        let t = (bc.dot(bp) / bc.length_squared()).clamp(0.0, 1.0);
-        if t.is_finite() {
-            return (b + bc * t, Vec3A::new(0.0, 1.0 - t, t));
+            /// [`closest_point_on_triangle`] on `$v`: returns (point, barycentric).
+            #[inline]
+            pub(crate) fn $name(p: $v, a: $v, b: $v, c: $v) -> ($v, $v) {
+                let ab = b - a;
+                let ac = c - a;
+                let n = ab.cross(ac);
+                let nn = n.length_squared();
+                let ab2 = ab.length_squared();
+                let ac2 = ac.length_squared();
+                if nn.is_nan() || nn <= (DEGENERATE_SIN2 as $s) * ab2 * ac2 {
+                    return closest_on_edges(p, a, b, c);
+                }
+
+                // Vertex region A.
+                let ap = p - a;
+                let d1 = ab.dot(ap);
+                let d2 = ac.dot(ap);
+                if d1 <= 0.0 && d2 <= 0.0 {
+                    return (a, <$v>::X);
+                }
+                // Vertex region B.
+                let bp = p - b;
+                let d3 = ab.dot(bp);
+                let d4 = ac.dot(bp);
+                if d3 >= 0.0 && d4 <= d3 {
+                    return (b, <$v>::Y);
+                }
+                // Edge region AB.
+                let vc = n.dot(ap.cross(bp));
+                if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+                    let t = (d1 / ab2).clamp(0.0, 1.0);
+                    return (a + ab * t, <$v>::new(1.0 - t, t, 0.0));
+                }
+                // Vertex region C.
+                let cp = p - c;
+                let d5 = ab.dot(cp);
+                let d6 = ac.dot(cp);
+                if d6 >= 0.0 && d5 <= d6 {
+                    return (c, <$v>::Z);
+                }
+                // Edge region AC.
+                let vb = n.dot(cp.cross(ap));
+                if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+                    let t = (d2 / ac2).clamp(0.0, 1.0);
+                    return (a + ac * t, <$v>::new(1.0 - t, 0.0, t));
+                }
+                // Edge region BC.
+                let va = n.dot(bp.cross(cp));
+                if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+                    let bc = c - b;
+                    let t = (bc.dot(bp) / bc.length_squared()).clamp(0.0, 1.0);
+                    if t.is_finite() {
+                        return (b + bc * t, <$v>::new(0.0, 1.0 - t, t));
+                    }
+                    return closest_on_edges(p, a, b, c);
+                }
+
+                // Face region: p projects inside. vb and vc are the areas of (a, q, c) and
+                // (a, b, q) times 2|n|, q being p's projection (p - q is parallel to n, so
+                // p gives the same triple products), and nn the whole triangle's.
+                let inv_nn = 1.0 / nn;
+                let mut v = vb * inv_nn;
+                let mut w = vc * inv_nn;
+                // Rounding near an edge can push a weight a hair outside [0, 1].
+                v = v.max(0.0);
+                w = w.max(0.0);
+                let vw = v + w;
+                if vw > 1.0 {
+                    v /= vw;
+                    w /= vw;
+                }
+                (a + ab * v + ac * w, <$v>::new(1.0 - v - w, v, w))
+            }
+
+            /// Closest point on the three edges of `abc`; exact for a zero-area triangle.
+            fn closest_on_edges(p: $v, a: $v, b: $v, c: $v) -> ($v, $v) {
+                let (q_ab, t_ab) = closest_on_segment(p, a, b);
+                let (q_bc, t_bc) = closest_on_segment(p, b, c);
+                let (q_ca, t_ca) = closest_on_segment(p, c, a);
+                let d_ab = p.distance_squared(q_ab);
+                let d_bc = p.distance_squared(q_bc);
+                let d_ca = p.distance_squared(q_ca);
+                if d_ab <= d_bc && d_ab <= d_ca {
+                    (q_ab, <$v>::new(1.0 - t_ab, t_ab, 0.0))
+                } else if d_bc <= d_ca {
+                    (q_bc, <$v>::new(0.0, 1.0 - t_bc, t_bc))
+                } else {
+                    (q_ca, <$v>::new(t_ca, 0.0, 1.0 - t_ca))
+                }
+            }
+
+            /// Closest point on segment `s0 s1` and its parameter `t` (point = s0 + t (s1 - s0)).
+            fn closest_on_segment(p: $v, s0: $v, s1: $v) -> ($v, $s) {
+                let d = s1 - s0;
+                let dd = d.length_squared();
+                let t = if dd > 0.0 {
+                    ((p - s0).dot(d) / dd).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (s0 + d * t, t)
+            }
         }
-        return closest_on_edges(p, a, b, c);
-    }
-
-    // Face region: p projects inside. vb and vc are the areas of (a, q, c) and
-    // (a, b, q) times 2|n|, q being p's projection (p - q is parallel to n, so
-    // p gives the same triple products), and nn the whole triangle's.
-    let inv_nn = 1.0 / nn;
-    let mut v = vb * inv_nn;
-    let mut w = vc * inv_nn;
-    // Rounding near an edge can push a weight a hair outside [0, 1].
-    v = v.max(0.0);
-    w = w.max(0.0);
-    let vw = v + w;
-    if vw > 1.0 {
-        v /= vw;
-        w /= vw;
-    }
-    (a + ab * v + ac * w, Vec3A::new(1.0 - v - w, v, w))
-}
-
-/// Closest point on the three edges of `abc`; exact for a zero-area triangle.
-fn closest_on_edges(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> (Vec3A, Vec3A) {
-    let (q_ab, t_ab) = closest_on_segment(p, a, b);
-    let (q_bc, t_bc) = closest_on_segment(p, b, c);
-    let (q_ca, t_ca) = closest_on_segment(p, c, a);
-    let d_ab = p.distance_squared(q_ab);
-    let d_bc = p.distance_squared(q_bc);
-    let d_ca = p.distance_squared(q_ca);
-    if d_ab <= d_bc && d_ab <= d_ca {
-        (q_ab, Vec3A::new(1.0 - t_ab, t_ab, 0.0))
-    } else if d_bc <= d_ca {
-        (q_bc, Vec3A::new(0.0, 1.0 - t_bc, t_bc))
-    } else {
-        (q_ca, Vec3A::new(t_ca, 0.0, 1.0 - t_ca))
-    }
-}
-
-/// Closest point on segment `s0 s1` and its parameter `t` (point = s0 + t (s1 - s0)).
-fn closest_on_segment(p: Vec3A, s0: Vec3A, s1: Vec3A) -> (Vec3A, f32) {
-    let d = s1 - s0;
-    let dd = d.length_squared();
-    let t = if dd > 0.0 {
-        ((p - s0).dot(d) / dd).clamp(0.0, 1.0)
-    } else {
-        0.0
     };
-    (s0 + d * t, t)
 }
+
+closest_point_impl!(single, closest_point_a, Vec3A, f32);
+closest_point_impl!(double, closest_point_d, DVec3, f64);
+pub(crate) use double::closest_point_d;
+pub(crate) use single::closest_point_a;
 
 #[cfg(test)]
 mod tests {

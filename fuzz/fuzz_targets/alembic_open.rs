@@ -16,7 +16,9 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     for target in targets {
-        if let Ok(mut source) = AlembicSource::from_bytes(data.to_vec(), "fuzz.abc", target.as_deref()) {
+        if let Ok(mut source) =
+            AlembicSource::from_bytes(data.to_vec(), "fuzz.abc", target.as_deref())
+        {
             for _ in 0..MAX_FRAMES {
                 if source.next_frame().is_none() {
                     break;

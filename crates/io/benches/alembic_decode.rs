@@ -10,7 +10,7 @@
 mod ogawa_writer;
 
 use std::hint::black_box;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use voltrack_core::MeshFrame;
@@ -33,7 +33,7 @@ fn write_sequence(dir: &tempfile::TempDir) -> PathBuf {
 
 /// Opens the archive and decodes every frame, handing each on (and dropping it) as a
 /// pipeline would.
-fn decode_all(path: &PathBuf, mut each: impl FnMut(MeshFrame)) {
+fn decode_all(path: &Path, mut each: impl FnMut(MeshFrame)) {
     let mut source = AlembicSource::open(path, None).expect("open the bench archive");
     while let Some(frame) = source.next_frame() {
         each(frame.expect("decode a frame"));
@@ -57,7 +57,10 @@ fn bench(c: &mut Criterion) {
     decode_all(&path, |f| reference.push(f));
     let frames = reference.len() as u64;
     let triangles = reference.first().map_or(0, MeshFrame::triangle_count);
-    eprintln!("alembic_decode: {frames} frames of ~{triangles} triangles from {}", path.display());
+    eprintln!(
+        "alembic_decode: {frames} frames of ~{triangles} triangles from {}",
+        path.display()
+    );
 
     let mut group = c.benchmark_group("alembic_decode");
     group.throughput(Throughput::Elements(frames));

@@ -42,7 +42,9 @@ const FIXTURES: [&str; 9] = [
 ];
 
 fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/alembic").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/alembic")
+        .join(rel)
 }
 
 fn dump(name: &str) -> Dump {
@@ -63,7 +65,10 @@ fn expected_faces(counts: &[i64], indices: &[i64]) -> Vec<Vec<[u32; 3]>> {
         .iter()
         .map(|&n| {
             let n = n as usize;
-            let face: Vec<u32> = indices[start..start + n].iter().map(|&i| i as u32).collect();
+            let face: Vec<u32> = indices[start..start + n]
+                .iter()
+                .map(|&i| i as u32)
+                .collect();
             start += n;
             let mut reversed = face.clone();
             reversed[1..].reverse();
@@ -84,7 +89,11 @@ fn check_against_dump(name: &str) {
         let mut source = AlembicSource::open(&fixture(&format!("{name}.abc")), Some(&mesh.path))
             .unwrap_or_else(|e| panic!("{name} {}: {e}", mesh.path));
         assert_eq!(source.mesh_path(), mesh.path);
-        assert_eq!(source.frame_count_hint(), Some(mesh.samples.len()), "{name}");
+        assert_eq!(
+            source.frame_count_hint(),
+            Some(mesh.samples.len()),
+            "{name}"
+        );
         let mut previous: Option<(&DumpSample, voltrack_core::TopologyKey)> = None;
         for (i, expected) in mesh.samples.iter().enumerate() {
             let got = source.next_frame().expect("a frame per sample");
@@ -92,7 +101,9 @@ fn check_against_dump(name: &str) {
             if expected.face_counts.is_empty() {
                 match got {
                     Err(IoError::InvalidFrame { frame, .. }) => assert_eq!(frame, i, "{at}"),
-                    other => panic!("{at}: an empty sample must be an error naming it, got {other:?}"),
+                    other => {
+                        panic!("{at}: an empty sample must be an error naming it, got {other:?}")
+                    }
                 }
                 // The empty frame is a connectivity of its own: the next frame needs a new key.
                 previous = previous.map(|(_, key)| (expected, key));
@@ -100,18 +111,27 @@ fn check_against_dump(name: &str) {
             }
             let frame = got.unwrap_or_else(|e| panic!("{at}: {e}"));
             assert_eq!(frame.frame_index, i, "{at}");
-            assert!((frame.time_s - expected.time_s).abs() < 1e-12, "{at}: time {}", frame.time_s);
+            assert!(
+                (frame.time_s - expected.time_s).abs() < 1e-12,
+                "{at}: time {}",
+                frame.time_s
+            );
             assert_eq!(frame.positions.len(), expected.positions.len(), "{at}");
             for (k, (p, q)) in frame.positions.iter().zip(&expected.positions).enumerate() {
-                let d = (p.as_dvec3() - glam::DVec3::from_array(*q)).abs().max_element();
+                let d = (p.as_dvec3() - glam::DVec3::from_array(*q))
+                    .abs()
+                    .max_element();
                 assert!(d <= 1e-6, "{at}: vertex {k} is {p}, the library says {q:?}");
             }
             // Triangles come face by face, each face as many as the fan needs.
             let want = expected_faces(&expected.face_counts, &expected.face_indices);
             let mut tris = frame.triangles.iter();
             for (f, want_face) in want.iter().enumerate() {
-                let mut got_face: Vec<[u32; 3]> =
-                    tris.by_ref().take(want_face.len()).map(|&t| canonical(t)).collect();
+                let mut got_face: Vec<[u32; 3]> = tris
+                    .by_ref()
+                    .take(want_face.len())
+                    .map(|&t| canonical(t))
+                    .collect();
                 got_face.sort_unstable();
                 assert_eq!(&got_face, want_face, "{at}: face {f}");
             }
@@ -120,11 +140,19 @@ fn check_against_dump(name: &str) {
                 let same = prev.face_counts == expected.face_counts
                     && prev.face_indices == expected.face_indices
                     && prev.positions.len() == expected.positions.len();
-                assert_eq!(frame.topology == key, same, "{at}: topology key {:?}", frame.topology);
+                assert_eq!(
+                    frame.topology == key,
+                    same,
+                    "{at}: topology key {:?}",
+                    frame.topology
+                );
             }
             previous = Some((expected, frame.topology));
         }
-        assert!(source.next_frame().is_none(), "{name}: frames after the last sample");
+        assert!(
+            source.next_frame().is_none(),
+            "{name}: frames after the last sample"
+        );
     }
 }
 
@@ -177,12 +205,18 @@ fn ambiguous_or_missing_mesh_errors_list_the_candidates() {
         .err()
         .unwrap()
         .to_string();
-    assert!(err.contains("two_animated.abc") && err.contains("/a") && err.contains("/b"), "{err}");
+    assert!(
+        err.contains("two_animated.abc") && err.contains("/a") && err.contains("/b"),
+        "{err}"
+    );
     let err = AlembicSource::open(&fixture("multi_mesh.abc"), Some("/nope"))
         .err()
         .unwrap()
         .to_string();
-    assert!(err.contains("/nope") && err.contains("/group/moving") && err.contains("/still"), "{err}");
+    assert!(
+        err.contains("/nope") && err.contains("/group/moving") && err.contains("/still"),
+        "{err}"
+    );
     let err = AlembicSource::open(&fixture("multi_mesh.abc"), Some("/group"))
         .err()
         .unwrap()
@@ -211,7 +245,10 @@ fn in_memory_archives_read_like_files() {
     let mut a = AlembicSource::from_bytes(bytes, "ngons.abc", None).unwrap();
     let mut b = AlembicSource::open(&fixture("ngons.abc"), None).unwrap();
     for _ in 0..3 {
-        let (fa, fb) = (a.next_frame().unwrap().unwrap(), b.next_frame().unwrap().unwrap());
+        let (fa, fb) = (
+            a.next_frame().unwrap().unwrap(),
+            b.next_frame().unwrap().unwrap(),
+        );
         assert_eq!(fa.positions, fb.positions);
         assert_eq!(fa.triangles, fb.triangles);
     }
@@ -308,7 +345,11 @@ fn read_dir_with_budget(dir: &str) -> Vec<(String, usize)> {
             Ok(n) => out.push((path.file_name().unwrap().to_string_lossy().into_owned(), n)),
             Err(_) => {
                 let panicked = worker.join().is_err();
-                panic!("{}: {}", path.display(), if panicked { "panicked" } else { "hung" });
+                panic!(
+                    "{}: {}",
+                    path.display(),
+                    if panicked { "panicked" } else { "hung" }
+                );
             }
         }
     }
@@ -330,4 +371,29 @@ fn pybind_archives_read_cleanly() {
     // The cube archives hold real PolyMeshes that decode.
     let decoded = |n: &str| results.iter().find(|(f, _)| f == n).map(|r| r.1);
     assert!(decoded("cube.abc").unwrap() > 0);
+}
+
+#[test]
+fn garbage_payloads_are_frame_errors_like_the_reference_library_sees_them() {
+    // polyMesh1's last face index is 7 with only 7 points (the reference library reads
+    // the same arrays); the reader reports it per frame and goes on.
+    let mut s = AlembicSource::open(&fixture("pybind/polyMesh1.abc"), None).unwrap();
+    assert_eq!(s.mesh_path(), "/meshy");
+    let results: Vec<_> = std::iter::from_fn(|| s.next_frame()).collect();
+    assert_eq!(results.len(), 2);
+    for (i, r) in results.iter().enumerate() {
+        match r {
+            Err(IoError::InvalidFrame { frame, message, .. }) => {
+                assert_eq!(*frame, i);
+                assert!(
+                    message.contains("face index") && message.contains("7 vertices"),
+                    "{message}"
+                );
+            }
+            other => panic!("frame {i}: {other:?}"),
+        }
+    }
+    // A SubD with no samples has no frames.
+    let mut s = AlembicSource::open(&fixture("pybind/facesetSubD1.abc"), None).unwrap();
+    assert!(s.next_frame().is_none());
 }

@@ -19,8 +19,7 @@ const OBJECT_HASH_TRAILER: usize = 32;
 const SAMPLE_DIGEST: usize = 16;
 
 /// The message given for archives in the older HDF5 backend.
-pub(crate) const HDF5_MESSAGE: &str =
-    "HDF5 Alembic archives are not supported; re-export as Ogawa";
+pub(crate) const HDF5_MESSAGE: &str = "HDF5 Alembic archives are not supported; re-export as Ogawa";
 
 /// An opened Alembic (Ogawa) archive: its object hierarchy, ready to read samples from.
 ///
@@ -342,11 +341,7 @@ impl AlembicArchive {
 
     /// Walks the object groups depth first; each group may be visited once, so shared
     /// or cyclic references are errors rather than loops.
-    fn read_objects(
-        &self,
-        top: Node,
-        top_metadata: String,
-    ) -> Result<Vec<Object>, IoError> {
+    fn read_objects(&self, top: Node, top_metadata: String) -> Result<Vec<Object>, IoError> {
         let c = &self.container;
         let mut objects = Vec::new();
         let mut seen = HashSet::new();
@@ -377,8 +372,11 @@ impl AlembicArchive {
             if !properties.is_group() {
                 return Err(f("the object's properties are not a group".into()));
             }
-            let headers = c.data(c.child(group, group.len - 1).map_err(f)?).map_err(f)?;
-            let children = parse_object_headers(headers.bytes, &self.indexed_metadata).map_err(f)?;
+            let headers = c
+                .data(c.child(group, group.len - 1).map_err(f)?)
+                .map_err(f)?;
+            let children =
+                parse_object_headers(headers.bytes, &self.indexed_metadata).map_err(f)?;
             let groups = group.len - 2;
             if children.len() as u64 != groups {
                 return Err(f(format!(
@@ -427,9 +425,9 @@ impl AlembicArchive {
         };
         let mut props = Vec::new();
         for i in 0..group.len - 1 {
-            let mut p = self.property_header(&mut cur).map_err(|m| {
-                self.fail(at, format!("property header {i}: {m}"))
-            })?;
+            let mut p = self
+                .property_header(&mut cur)
+                .map_err(|m| self.fail(at, format!("property header {i}: {m}")))?;
             p.node = self.container.child(group, i).map_err(f)?;
             if !p.node.is_group() {
                 return Err(f(format!("property {} is not stored as a group", p.name)));
@@ -611,10 +609,9 @@ fn parse_object_headers(bytes: &[u8], indexed: &[String]) -> Result<Vec<(String,
             let n = cur.u32("a child metadata length")?;
             cur.string(u64::from(n), "child metadata")?
         } else {
-            indexed
-                .get(usize::from(index))
-                .cloned()
-                .ok_or_else(|| format!("child {name}: metadata index {index} is beyond the table"))?
+            indexed.get(usize::from(index)).cloned().ok_or_else(|| {
+                format!("child {name}: metadata index {index} is beyond the table")
+            })?
         };
         out.push((name, md));
     }

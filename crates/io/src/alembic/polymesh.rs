@@ -249,7 +249,13 @@ mod tests {
     #[test]
     fn fans_and_reverses_winding() {
         let mut out = Vec::new();
-        triangulate(&le(&[0, 1, 2, 3, 4, 5, 6, 1, 0]), &le(&[4, 3, 2]), 7, &mut out).unwrap();
+        triangulate(
+            &le(&[0, 1, 2, 3, 4, 5, 6, 1, 0]),
+            &le(&[4, 3, 2]),
+            7,
+            &mut out,
+        )
+        .unwrap();
         assert_eq!(out, [[0, 2, 1], [0, 3, 2], [4, 6, 5]]);
     }
 

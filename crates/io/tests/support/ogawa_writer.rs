@@ -44,7 +44,8 @@ impl Ogawa {
             return pos | DATA_BIT;
         }
         let pos = self.buf.len() as u64;
-        self.buf.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        self.buf
+            .extend_from_slice(&(payload.len() as u64).to_le_bytes());
         self.buf.extend_from_slice(payload);
         if let Some(map) = &mut self.shared {
             map.insert(payload.to_vec(), pos);
@@ -58,7 +59,8 @@ impl Ogawa {
             return 0;
         }
         let pos = self.buf.len() as u64;
-        self.buf.extend_from_slice(&(children.len() as u64).to_le_bytes());
+        self.buf
+            .extend_from_slice(&(children.len() as u64).to_le_bytes());
         for c in children {
             self.buf.extend_from_slice(&c.to_le_bytes());
         }
@@ -180,10 +182,21 @@ pub fn polymesh_props(o: &mut Ogawa, samples: &[Sample]) -> u64 {
     let n = samples.len() as u32;
     let p: Vec<Vec<u8>> = samples
         .iter()
-        .map(|s| s.positions.iter().flat_map(|q| bytes_of(q, f32::to_le_bytes)).collect())
+        .map(|s| {
+            s.positions
+                .iter()
+                .flat_map(|q| bytes_of(q, f32::to_le_bytes))
+                .collect()
+        })
         .collect();
-    let fi: Vec<Vec<u8>> = samples.iter().map(|s| bytes_of(&s.face_indices, i32::to_le_bytes)).collect();
-    let fc: Vec<Vec<u8>> = samples.iter().map(|s| bytes_of(&s.face_counts, i32::to_le_bytes)).collect();
+    let fi: Vec<Vec<u8>> = samples
+        .iter()
+        .map(|s| bytes_of(&s.face_indices, i32::to_le_bytes))
+        .collect();
+    let fc: Vec<Vec<u8>> = samples
+        .iter()
+        .map(|s| bytes_of(&s.face_counts, i32::to_le_bytes))
+        .collect();
     let p = array_property(o, &p);
     let fi = array_property(o, &fi);
     let fc = array_property(o, &fc);
@@ -198,13 +211,16 @@ pub fn polymesh_props(o: &mut Ogawa, samples: &[Sample]) -> u64 {
     compound(o, &[(property_header(0, 0, 0, 0, 0, ".geom"), geom)])
 }
 
-pub const POLYMESH_MD: &str =
-    "schema=AbcGeom_PolyMesh_v1;schemaBaseType=AbcGeom_GeomBase_v1;schemaObjTitle=AbcGeom_PolyMesh_v1:.geom";
+pub const POLYMESH_MD: &str = "schema=AbcGeom_PolyMesh_v1;schemaBaseType=AbcGeom_GeomBase_v1;schemaObjTitle=AbcGeom_PolyMesh_v1:.geom";
 pub const XFORM_MD: &str = "schema=AbcGeom_Xform_v3;schemaObjTitle=AbcGeom_Xform_v3:.xform";
 
 /// An archive with PolyMesh `/mesh`, or `/xf/mesh` when `translations` (one per sample)
 /// are given for a parent Xform.
-pub fn mesh_archive(samples: &[Sample], translations: Option<&[[f64; 3]]>, share_blocks: bool) -> Vec<u8> {
+pub fn mesh_archive(
+    samples: &[Sample],
+    translations: Option<&[[f64; 3]]>,
+    share_blocks: bool,
+) -> Vec<u8> {
     let mut o = Ogawa::new(share_blocks);
     let props = polymesh_props(&mut o, samples);
     let leaf = object(&mut o, props, &[]);
@@ -238,14 +254,16 @@ pub fn grid(nx: usize, ny: usize, phase: f32) -> Sample {
     for j in 0..=ny {
         for i in 0..=nx {
             let (x, y) = (i as f32 / nx as f32, j as f32 / ny as f32);
-            s.positions.push([x, y, 0.05 * (6.0 * x + phase).sin() * (4.0 * y).cos()]);
+            s.positions
+                .push([x, y, 0.05 * (6.0 * x + phase).sin() * (4.0 * y).cos()]);
         }
     }
     for j in 0..ny {
         for i in 0..nx {
             let a = (j * (nx + 1) + i) as i32;
             let w = nx as i32;
-            s.face_indices.extend_from_slice(&[a, a + w + 1, a + w + 2, a + 1]);
+            s.face_indices
+                .extend_from_slice(&[a, a + w + 1, a + w + 2, a + 1]);
             s.face_counts.push(4);
         }
     }

@@ -143,3 +143,16 @@ fn a_sample_count_beyond_the_stored_samples_is_an_error() {
         "{err}"
     );
 }
+
+#[test]
+fn a_single_sample_without_change_flags_reads() {
+    // Neither constant nor changed-range flags: first changed 1, last changed 0.
+    let got = frames(mesh_archive(
+        &[grid(2, 1, 0.0)],
+        Some(&[[0.0, 1.0, 0.0]]),
+        true,
+    ));
+    assert_eq!(got.len(), 1);
+    assert_eq!(got[0].triangle_count(), 4);
+    assert!((got[0].positions[0].y - 1.0).abs() < 1e-6);
+}

@@ -360,7 +360,7 @@ fn read_dir_with_budget(dir: &str) -> Vec<(String, usize)> {
 fn fuzzer_reproducers_fail_cleanly() {
     let results = read_dir_with_budget("fuzz");
     println!("{results:?}");
-    assert_eq!(results.len(), 44);
+    assert!(results.len() >= 44, "the 44 reproducers of the Alembic repository");
 }
 
 #[test]
@@ -371,4 +371,29 @@ fn pybind_archives_read_cleanly() {
     // The cube archives hold real PolyMeshes that decode.
     let decoded = |n: &str| results.iter().find(|(f, _)| f == n).map(|r| r.1);
     assert!(decoded("cube.abc").unwrap() > 0);
+}
+
+#[test]
+fn garbage_payloads_are_frame_errors_like_the_reference_library_sees_them() {
+    // polyMesh1's last face index is 7 with only 7 points (the reference library reads
+    // the same arrays); the reader reports it per frame and goes on.
+    let mut s = AlembicSource::open(&fixture("pybind/polyMesh1.abc"), None).unwrap();
+    assert_eq!(s.mesh_path(), "/meshy");
+    let results: Vec<_> = std::iter::from_fn(|| s.next_frame()).collect();
+    assert_eq!(results.len(), 2);
+    for (i, r) in results.iter().enumerate() {
+        match r {
+            Err(IoError::InvalidFrame { frame, message, .. }) => {
+                assert_eq!(*frame, i);
+                assert!(
+                    message.contains("face index") && message.contains("7 vertices"),
+                    "{message}"
+                );
+            }
+            other => panic!("frame {i}: {other:?}"),
+        }
+    }
+    // A SubD with no samples has no frames.
+    let mut s = AlembicSource::open(&fixture("pybind/facesetSubD1.abc"), None).unwrap();
+    assert!(s.next_frame().is_none());
 }

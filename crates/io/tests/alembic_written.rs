@@ -114,3 +114,45 @@ fn a_too_deep_hierarchy_is_an_error() {
         .unwrap();
     assert!(err.to_string().contains("deeper than"), "{err}");
 }
+
+#[test]
+fn an_unfinished_archive_is_still_read() {
+    let mut bytes = mesh_archive(&sequence(), None, true);
+    bytes[5] = 0; // the writer's "still writing" flag
+    assert_eq!(frames(bytes).len(), 5);
+}
+
+#[test]
+fn a_sample_count_beyond_the_stored_samples_is_an_error() {
+    let mut bytes = mesh_archive(&sequence(), None, true);
+    // The P header's sample count (u32 after the info word) claims one more sample
+    // than is stored: the last frame must fail cleanly, the earlier ones decode.
+    let pattern = [0xAAu8, 0x31, 0x00, 0x00, 5, 0, 0, 0];
+    let at = bytes
+        .windows(8)
+        .position(|w| w == pattern)
+        .expect("the P header");
+    bytes[at + 4] = 6;
+    let mut s = AlembicSource::from_bytes(bytes, "short.abc", None).unwrap();
+    let results: Vec<_> = std::iter::from_fn(|| s.next_frame()).collect();
+    assert_eq!(results.len(), 6);
+    assert!(results[..5].iter().all(Result::is_ok));
+    let err = results[5].as_ref().unwrap_err().to_string();
+    assert!(
+        err.contains("short.abc") && err.contains(".geom/P"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_single_sample_without_change_flags_reads() {
+    // Neither constant nor changed-range flags: first changed 1, last changed 0.
+    let got = frames(mesh_archive(
+        &[grid(2, 1, 0.0)],
+        Some(&[[0.0, 1.0, 0.0]]),
+        true,
+    ));
+    assert_eq!(got.len(), 1);
+    assert_eq!(got[0].triangle_count(), 4);
+    assert!((got[0].positions[0].y - 1.0).abs() < 1e-6);
+}

@@ -360,7 +360,10 @@ fn read_dir_with_budget(dir: &str) -> Vec<(String, usize)> {
 fn fuzzer_reproducers_fail_cleanly() {
     let results = read_dir_with_budget("fuzz");
     println!("{results:?}");
-    assert!(results.len() >= 44, "the 44 reproducers of the Alembic repository");
+    assert!(
+        results.len() >= 44,
+        "the 44 reproducers of the Alembic repository"
+    );
 }
 
 #[test]

@@ -1,9 +1,9 @@
 //! The index that scans every triangle: the oracle the BVH is tested against, and its baseline.
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 
 use crate::ray::{intersect_a, ray_is_valid};
-use crate::triangle::closest_point_a;
+use crate::triangle::closest_point_d;
 use crate::validate::validate_mesh;
 use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 
@@ -83,12 +83,14 @@ impl SurfaceQuery for BruteForceIndex {
         if !point.is_finite() || max_dist.is_nan() || max_dist < 0.0 {
             return None;
         }
-        let p = Vec3A::from(point);
-        let mut best_d2 = max_dist * max_dist;
-        let mut best: Option<(Vec3A, Vec3A, u32)> = None;
+        // The oracle works in f64 throughout, so it is exact up to the f32
+        // rounding of its answer.
+        let p = DVec3::from(point);
+        let mut best_d2 = f64::from(max_dist) * f64::from(max_dist);
+        let mut best: Option<(DVec3, DVec3, u32)> = None;
         for (index, &tri) in self.triangles.iter().enumerate() {
-            let [a, b, c] = self.corners(tri);
-            let (q, w) = closest_point_a(p, a, b, c);
+            let [a, b, c] = tri.map(|v| DVec3::from(self.positions[v as usize]));
+            let (q, w) = closest_point_d(p, a, b, c);
             let d2 = p.distance_squared(q);
             if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
                 best_d2 = d2;
@@ -96,10 +98,10 @@ impl SurfaceQuery for BruteForceIndex {
             }
         }
         best.map(|(q, w, triangle)| SurfaceHit {
-            point: q.into(),
+            point: q.as_vec3(),
             triangle,
-            barycentric: w.into(),
-            distance: best_d2.sqrt(),
+            barycentric: w.as_vec3(),
+            distance: best_d2.sqrt() as f32,
         })
     }
 }

@@ -111,9 +111,10 @@ pub fn soup(max_vertices: usize, max_triangles: usize) -> impl Strategy<Value = 
 }
 
 /// Asserts `hit` is a valid answer for `query` on `mesh` and matches the
-/// oracle's distance `expected` within 1e-5 relative.
+/// oracle's distance `expected` within 1e-5 relative, plus a few f32 ulps of
+/// the coordinates (an f32 oracle such as parry rounds its closest point).
 pub fn check_hit(mesh: &Mesh, query: Vec3, hit: &SurfaceHit, expected: f32) {
-    let tol = 1e-5 * expected.max(1e-3);
+    let tol = 1e-5 * expected.max(1e-3) + 16.0 * f32::EPSILON * (1.0 + query.abs().max_element());
     assert!(
         (hit.distance - expected).abs() <= tol,
         "query {query}: distance {} but the oracle says {expected}",

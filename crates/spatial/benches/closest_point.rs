@@ -162,16 +162,18 @@ fn parry_distance(trimesh: &TriMesh, q: Vec3) -> f32 {
     vec3(proj.point.x, proj.point.y, proj.point.z).distance(q)
 }
 
-/// Not timed: the figures below mean nothing unless the answers agree.
-fn check_against_parry(bvh: &TriangleBvh, trimesh: &TriMesh, points: &[Vec3]) {
-    let worst = points
-        .iter()
-        .map(|&q| {
-            let d = bvh.project_point(q).expect("non-empty").distance;
-            (d - parry_distance(trimesh, q)).abs() / d.max(1e-6)
-        })
-        .fold(0.0f32, f32::max);
-    assert!(worst < 1e-5, "BVH and parry3d disagree by {worst} relative");
+/// Not timed: the figures below mean nothing unless the answers agree. f32
+/// points carry about 1e-7 of absolute rounding, so very near the surface the
+/// agreement is absolute, not relative.
+fn check_against_parry(bvh: &TriangleBvh, trimesh: &TriMesh, points: &[Vec3], diagonal: f32) {
+    for &q in points {
+        let d = bvh.project_point(q).expect("non-empty").distance;
+        let expected = parry_distance(trimesh, q);
+        assert!(
+            (d - expected).abs() <= 1e-5 * expected + 1e-6 * diagonal,
+            "query {q}: BVH distance {d}, parry3d {expected}"
+        );
+    }
 }
 
 fn bench_build(c: &mut Criterion, meshes: &[Mesh]) {
@@ -244,6 +246,8 @@ fn bench_queries(c: &mut Criterion, meshes: &[Mesh]) {
         let trimesh = parry_mesh(mesh);
         let brute = BruteForceIndex::new(&mesh.positions, &mesh.triangles).unwrap();
         let moved = deformed(mesh);
+        let (lo, hi) = bounds(&mesh.positions);
+        let diagonal = (hi - lo).length();
         for (kind, points) in [
             ("near", near_points(mesh, &mut rng, QUERIES)),
             ("bbox", bbox_points(mesh, &mut rng, QUERIES)),
@@ -253,7 +257,7 @@ fn bench_queries(c: &mut Criterion, meshes: &[Mesh]) {
             for preset in BvhPreset::ALL {
                 let bvh = TriangleBvh::build_with_preset(&mesh.positions, &mesh.triangles, preset)
                     .unwrap();
-                check_against_parry(&bvh, &trimesh, &points);
+                check_against_parry(&bvh, &trimesh, &points, diagonal);
                 group.bench_function(format!("{}/bvh_{}", mesh.name, preset.name()), |b| {
                     b.iter(|| {
                         for &q in &points {

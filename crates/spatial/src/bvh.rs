@@ -429,6 +429,14 @@ impl TriangleBvh {
                     let first = node.first_index as usize;
                     let slots = first..first + node.prim_count as usize;
                     for (offset, &[a, b, c]) in self.slot_corners[slots].iter().enumerate() {
+                        // The triangle's box bounds its distance from below and
+                        // costs a fraction of the exact test; most fail it.
+                        let lo = a.min(b).min(c);
+                        let hi = a.max(b).max(c);
+                        let gap = (lo - p).max(p - hi).max(Vec3A::ZERO);
+                        if gap.length_squared() > best_d2 {
+                            continue;
+                        }
                         let (q, w) = closest_point_a(p, a, b, c);
                         let d2 = p.distance_squared(q);
                         // `<=` only before the first hit: a surface at exactly

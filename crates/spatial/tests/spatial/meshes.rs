@@ -113,7 +113,9 @@ pub fn soup(max_vertices: usize, max_triangles: usize) -> impl Strategy<Value = 
 /// Asserts `hit` is a valid answer for `query` on `mesh` and matches the
 /// oracle's distance `expected` within 1e-5 relative.
 pub fn check_hit(mesh: &Mesh, query: Vec3, hit: &SurfaceHit, expected: f32) {
-    let tol = 1e-5 * expected.max(1e-3);
+    // f32 rounding of the coordinates puts an absolute floor under the agreement.
+    let coordinate_scale = query.abs().max_element().max(1.0);
+    let tol = 1e-5 * expected + 4.0 * f32::EPSILON * coordinate_scale;
     assert!(
         (hit.distance - expected).abs() <= tol,
         "query {query}: distance {} but the oracle says {expected}",

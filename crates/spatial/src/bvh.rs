@@ -10,6 +10,7 @@ use glam::{Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::leaf_collapser::collapse;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::ploc::PlocBuilder;
@@ -88,7 +89,8 @@ pub struct TriangleBvh {
     depth: usize,
     // Build scratch, kept so a rebuild reuses its allocations.
     boxes: Vec<Aabb>,
-    node_depths: Vec<u32>,
+    spare_nodes: Vec<Bvh2Node>,
+    order_stack: Vec<(u32, u32)>,
     ploc: PlocBuilder,
     reinsertion: ReinsertionOptimizer,
 }
@@ -127,7 +129,8 @@ impl TriangleBvh {
             slot_corners: Vec::new(),
             depth: 0,
             boxes: Vec::new(),
-            node_depths: Vec::new(),
+            spare_nodes: Vec::new(),
+            order_stack: Vec::new(),
             ploc: PlocBuilder::new(),
             reinsertion: ReinsertionOptimizer::default(),
         }
@@ -189,10 +192,7 @@ impl TriangleBvh {
                 * params.post_collapse_reinsertion_batch_ratio_multiplier,
             None,
         );
-        // Parents before children: refit becomes one reverse sweep, and a
-        // depth-first walk reads the array roughly front to back.
-        self.bvh.reorder_in_stack_traversal_order();
-        self.depth = self.compute_depth();
+        self.depth = self.reorder_depth_first();
         // obvhs sizes its ray-traversal stack from this; an on-stack stack
         // silently drops entries when overflowed.
         self.bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(self.depth + 1);
@@ -229,10 +229,6 @@ impl TriangleBvh {
         validate_positions(positions)?;
         if self.bvh.nodes.is_empty() {
             return Ok(());
-        }
-        if !self.bvh.children_are_ordered_after_parents {
-            // Kept by every path that builds the tree; restore it if not.
-            self.bvh.reorder_in_stack_traversal_order();
         }
         // Children sit after their parents, so a reverse sweep sees every child
         // before its parent. A leaf's box is the union over all its triangles.
@@ -395,21 +391,47 @@ impl TriangleBvh {
         })
     }
 
-    fn compute_depth(&mut self) -> usize {
-        let nodes = &self.bvh.nodes;
-        self.node_depths.clear();
-        self.node_depths.resize(nodes.len(), 0);
+    /// Lays the nodes out in depth-first order and returns the tree depth.
+    ///
+    /// Parents then precede children, so refit is one reverse sweep, and a
+    /// depth-first walk reads the array roughly front to back. obvhs's
+    /// `reorder_in_stack_traversal_order` does the same but allocates fresh
+    /// arrays each time; this swaps between two kept ones.
+    fn reorder_depth_first(&mut self) -> usize {
+        let old = &self.bvh.nodes;
+        let new = &mut self.spare_nodes;
+        let stack = &mut self.order_stack;
+        new.clear();
+        stack.clear();
+        let Some(&root) = old.first() else {
+            return 0;
+        };
+        new.push(root);
         let mut deepest = 0;
-        // Parents come before children (reorder_in_stack_traversal_order).
-        for (node_id, node) in nodes.iter().enumerate() {
-            let depth = self.node_depths[node_id];
-            deepest = deepest.max(depth);
-            if !node.is_leaf() {
-                let first = node.first_index as usize;
-                self.node_depths[first] = depth + 1;
-                self.node_depths[first + 1] = depth + 1;
+        if !root.is_leaf() {
+            stack.push((0, 0));
+        }
+        // Each entry is an inner node already copied to `new` (its
+        // first_index still pointing into `old`) and its depth.
+        while let Some((parent, depth)) = stack.pop() {
+            let old_first = new[parent as usize].first_index as usize;
+            // Node counts fit u32: obvhs indexes nodes with u32.
+            let new_first = new.len() as u32;
+            new[parent as usize].first_index = new_first;
+            new.push(old[old_first]);
+            new.push(old[old_first + 1]);
+            deepest = deepest.max(depth + 1);
+            for child in [new_first + 1, new_first] {
+                if !new[child as usize].is_leaf() {
+                    stack.push((child, depth + 1));
+                }
             }
         }
+        std::mem::swap(&mut self.bvh.nodes, &mut self.spare_nodes);
+        // Node ids changed: obvhs's optional caches are stale.
+        self.bvh.parents.clear();
+        self.bvh.primitives_to_nodes.clear();
+        self.bvh.children_are_ordered_after_parents = true;
         deepest as usize
     }
 
@@ -512,7 +534,8 @@ impl Clone for TriangleBvh {
             slot_corners: self.slot_corners.clone(),
             depth: self.depth,
             boxes: Vec::new(),
-            node_depths: Vec::new(),
+            spare_nodes: Vec::new(),
+            order_stack: Vec::new(),
             ploc: PlocBuilder::new(),
             reinsertion: ReinsertionOptimizer::default(),
         }

@@ -195,3 +195,18 @@ fn bad_queries_answer_nothing() {
     assert_eq!(bvh.cast_ray(vec3(0.2, 0.2, 1.0), Vec3::ZERO, 10.0), None);
     assert_eq!(bvh.cast_ray(vec3(0.2, 0.2, 1.0), -Vec3::Z, -1.0), None);
 }
+
+#[test]
+fn indices_can_live_in_ecs_resources_and_cross_threads() {
+    fn assert_shareable<T: Send + Sync + Clone + 'static>() {}
+    assert_shareable::<TriangleBvh>();
+    assert_shareable::<BruteForceIndex>();
+    // A clone answers as the original does, and is independent of it.
+    let positions = [Vec3::ZERO, Vec3::X, Vec3::Y];
+    let mut bvh = TriangleBvh::build(&positions, &[[0, 1, 2]]).unwrap();
+    let copy = bvh.clone();
+    bvh.refit(&positions.map(|p| p + Vec3::Z)).unwrap();
+    let q = vec3(0.2, 0.2, 3.0);
+    assert!((copy.project_point(q).unwrap().distance - 3.0).abs() < 1e-6);
+    assert!((bvh.project_point(q).unwrap().distance - 2.0).abs() < 1e-6);
+}

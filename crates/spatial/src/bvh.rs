@@ -16,7 +16,7 @@ use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::ploc::PlocBuilder;
 
 use crate::ray::{intersect_a, ray_is_valid};
-use crate::triangle::closest_point_a;
+use crate::triangle::closest_point_within;
 use crate::validate::{validate_mesh, validate_positions};
 use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 
@@ -459,7 +459,10 @@ impl TriangleBvh {
                         if gap.length_squared() > best_d2 {
                             continue;
                         }
-                        let (q, w) = closest_point_a(p, a, b, c);
+                        // Then its plane, which rejects about half of the rest.
+                        let Some((q, w)) = closest_point_within(p, a, b, c, best_d2) else {
+                            continue;
+                        };
                         let d2 = p.distance_squared(q);
                         // `<=` only before the first hit: a surface at exactly
                         // max_dist is found, later ties keep the first triangle.

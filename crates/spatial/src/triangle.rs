@@ -48,6 +48,59 @@ pub(crate) fn closest_point_a(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> (Vec3A,
     if nn.is_nan() || nn <= DEGENERATE_SIN2 * ab2 * ac2 {
         return closest_on_edges(p, a, b, c);
     }
+    closest_point_regions(p, a, b, c, n, nn)
+}
+
+/// Like [`closest_point_a`], but `None` when the triangle's plane alone puts it
+/// farther from `p` than `sqrt(bound_d2)`: a cheap rejection for a search that
+/// already has a candidate at that distance.
+#[inline]
+pub(crate) fn closest_point_within(
+    p: Vec3A,
+    a: Vec3A,
+    b: Vec3A,
+    c: Vec3A,
+    bound_d2: f32,
+) -> Option<(Vec3A, Vec3A)> {
+    let ab = b - a;
+    let ac = c - a;
+    let n = ab.cross(ac);
+    let nn = n.length_squared();
+    let ab2 = ab.length_squared();
+    let ac2 = ac.length_squared();
+    if nn.is_nan() || nn <= DEGENERATE_SIN2 * ab2 * ac2 {
+        return Some(closest_on_edges(p, a, b, c));
+    }
+    // Distance to the plane is a lower bound of the distance to the triangle.
+    // The computed normal's direction is off by about eps / sin(angle), so
+    // only trust it on triangles that are not slivers, and with a margin.
+    let h = n.dot(p - a);
+    if nn > PLANE_BOUND_SIN2 * ab2 * ac2 && h * h > bound_d2 * nn * PLANE_BOUND_MARGIN {
+        return None;
+    }
+    Some(closest_point_regions(p, a, b, c, n, nn))
+}
+
+/// The plane rejection is used only when sin² of the corner angle exceeds this.
+const PLANE_BOUND_SIN2: f32 = 1e-6;
+/// Slack on the squared plane distance, far above its rounding error there.
+const PLANE_BOUND_MARGIN: f32 = 1.001;
+
+/// Ericson's region tests for a triangle that is not degenerate;
+/// `n = (b - a) × (c - a)`, `nn = |n|²`.
+#[inline(always)]
+fn closest_point_regions(
+    p: Vec3A,
+    a: Vec3A,
+    b: Vec3A,
+    c: Vec3A,
+    n: Vec3A,
+    nn: f32,
+) -> (Vec3A, Vec3A) {
+    let ab = b - a;
+    let ac = c - a;
+    let ab2 = ab.length_squared();
+    let ac2 = ac.length_squared();
 
     // Vertex region A.
     let ap = p - a;
@@ -209,5 +262,42 @@ mod tests {
         let (a, b, c) = (Vec3::ZERO, vec3(1.0, 0.0, 0.0), vec3(0.5, 1e-4, 0.0));
         check(vec3(0.5, 0.5e-4, 1.0), a, b, c, vec3(0.5, 0.5e-4, 0.0));
         check(vec3(0.3, -1.0, 0.0), a, b, c, vec3(0.3, 0.0, 0.0));
+    }
+
+    #[test]
+    fn plane_rejection_never_drops_a_nearer_triangle() {
+        let mut state = 0x2545_f491_u32;
+        let mut r = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        let mut rejected = 0;
+        for i in 0..20_000 {
+            let a = Vec3A::new(r(), r(), r()) * 5.0;
+            let b = a + Vec3A::new(r(), r(), r());
+            // Every other triangle a sliver of random thinness down to f32 noise.
+            let thinness = 10f32.powf(-7.0 * (r() * 0.5 + 0.5));
+            let c = if i % 2 == 0 {
+                a + Vec3A::new(r(), r(), r())
+            } else {
+                a.lerp(b, r() * 0.5 + 0.5) + Vec3A::new(r(), r(), r()) * thinness
+            };
+            let p = Vec3A::new(r(), r(), r()) * 6.0;
+            let (q, w) = closest_point_a(p, a, b, c);
+            let d2 = p.distance_squared(q);
+            for factor in [0.25, 0.9, 0.999, 1.0, 1.001, 4.0] {
+                match closest_point_within(p, a, b, c, d2 * factor) {
+                    None => {
+                        assert!(factor < 1.0, "rejected at {factor} x its own distance");
+                        rejected += 1;
+                    }
+                    Some(hit) => assert_eq!(hit, (q, w)),
+                }
+            }
+        }
+        // The rejection does fire (else it would be pointless).
+        assert!(rejected > 1000, "only {rejected} rejections");
     }
 }

@@ -4,7 +4,7 @@ use glam::Vec3;
 use proptest::prelude::*;
 use voltrack_spatial::{BruteForceIndex, BvhPreset, SurfaceQuery, TriangleBvh};
 
-use crate::meshes::{Mesh, bumpy_sphere, check_hit, point, soup};
+use crate::meshes::{Mesh, bumpy_sphere, check_hit, point, slivers, soup};
 
 fn preset() -> impl Strategy<Value = BvhPreset> {
     prop::sample::select(BvhPreset::ALL.to_vec())
@@ -65,6 +65,16 @@ proptest! {
         agree(&bvh, &moved, &queries);
         bvh.rebuild(&first.positions, &first.triangles).unwrap();
         agree(&bvh, &first, &queries);
+    }
+
+    #[test]
+    fn sliver_meshes_match_brute_force(
+        mesh in slivers(60),
+        queries in prop::collection::vec(point(), 1..24),
+        preset in preset(),
+    ) {
+        let bvh = TriangleBvh::build_with_preset(&mesh.positions, &mesh.triangles, preset).unwrap();
+        agree(&bvh, &mesh, &queries);
     }
 
     #[test]

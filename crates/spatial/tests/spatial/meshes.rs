@@ -110,6 +110,30 @@ pub fn soup(max_vertices: usize, max_triangles: usize) -> impl Strategy<Value = 
     })
 }
 
+/// Needle and cap triangles: the third corner within 1e-7 to 1e-1 of the
+/// line through the other two (relative to their distance).
+pub fn slivers(max_triangles: usize) -> impl Strategy<Value = Mesh> {
+    prop::collection::vec(
+        (point(), point(), 0.0f32..1.2, point(), -7.0f32..-1.0),
+        1..max_triangles,
+    )
+    .prop_map(|specs| {
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for (a, b, t, offset, log_thinness) in specs {
+            let c = a.lerp(b, t)
+                + offset.normalize_or_zero() * a.distance(b) * 10f32.powf(log_thinness);
+            let v = positions.len() as u32;
+            positions.extend([a, b, c]);
+            triangles.push([v, v + 1, v + 2]);
+        }
+        Mesh {
+            positions,
+            triangles,
+        }
+    })
+}
+
 /// Asserts `hit` is a valid answer for `query` on `mesh` and matches the
 /// oracle's distance `expected` within 1e-5 relative.
 pub fn check_hit(mesh: &Mesh, query: Vec3, hit: &SurfaceHit, expected: f32) {

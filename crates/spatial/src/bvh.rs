@@ -193,8 +193,8 @@ impl TriangleBvh {
             None,
         );
         self.depth = self.reorder_depth_first();
-        // obvhs sizes its ray-traversal stack from this; an on-stack stack
-        // silently drops entries when overflowed.
+        // obvhs sizes the stacks of its own traversals from this, and its
+        // on-stack ones silently drop entries when overflowed.
         self.bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(self.depth + 1);
 
         self.slot_triangles.extend(
@@ -452,12 +452,15 @@ impl TriangleBvh {
                     let slots = first..first + node.prim_count as usize;
                     for (offset, &[a, b, c]) in self.slot_corners[slots].iter().enumerate() {
                         // The triangle's box bounds its distance from below and
-                        // costs a fraction of the exact test; most fail it.
-                        let lo = a.min(b).min(c);
-                        let hi = a.max(b).max(c);
-                        let gap = (lo - p).max(p - hi).max(Vec3A::ZERO);
-                        if gap.length_squared() > best_d2 {
-                            continue;
+                        // costs a fraction of the exact test; most fail it. (A
+                        // lone triangle's box is the leaf's, already passed.)
+                        if node.prim_count > 1 {
+                            let lo = a.min(b).min(c);
+                            let hi = a.max(b).max(c);
+                            let gap = (lo - p).max(p - hi).max(Vec3A::ZERO);
+                            if gap.length_squared() > best_d2 {
+                                continue;
+                            }
                         }
                         // Then its plane, which rejects about half of the rest.
                         let Some((q, w)) = closest_point_within(p, a, b, c, best_d2) else {

@@ -26,7 +26,9 @@ pub struct TrianglePoint {
 /// The point of triangle `abc` (filled, both faces) closest to `p`.
 ///
 /// Exact up to f32 rounding for any triangle, including zero-area ones
-/// (collinear corners, repeated corners, all three corners equal).
+/// (collinear corners, repeated corners, all three corners equal), as long as
+/// edge lengths and the distance to `p` stay below about 1e9: the region tests
+/// multiply four of them, which must not overflow f32.
 #[must_use]
 pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> TrianglePoint {
     let (point, barycentric) = closest_point_a(p.into(), a.into(), b.into(), c.into());

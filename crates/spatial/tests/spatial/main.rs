@@ -2,6 +2,7 @@
 
 mod api;
 mod bvh_vs_brute;
+mod deep;
 mod meshes;
 mod parry_oracle;
 mod ray;

@@ -2,8 +2,8 @@
 
 use glam::{DVec3, Vec3, Vec3A};
 
+use crate::exact::closest_point_f64;
 use crate::ray::{intersect_a, ray_is_valid};
-use crate::triangle::closest_point_d;
 use crate::validate::validate_mesh;
 use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 
@@ -90,7 +90,7 @@ impl SurfaceQuery for BruteForceIndex {
         let mut best: Option<(DVec3, DVec3, u32)> = None;
         for (index, &tri) in self.triangles.iter().enumerate() {
             let [a, b, c] = tri.map(|v| DVec3::from(self.positions[v as usize]));
-            let (q, w) = closest_point_d(p, a, b, c);
+            let (q, w) = closest_point_f64(p, a, b, c);
             let d2 = p.distance_squared(q);
             if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
                 best_d2 = d2;

@@ -3,6 +3,7 @@
 mod brute_force;
 mod bvh;
 mod error;
+mod exact;
 mod plugin;
 mod query;
 mod ray;

@@ -16,7 +16,7 @@ pub(crate) fn closest_point_f64(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> (DVec
     let ac = c - a;
     let n = ab.cross(ac);
     let nn = n.length_squared();
-    if !(nn > 1e-24 * ab.length_squared() * ac.length_squared()) {
+    if nn.is_nan() || nn <= 1e-24 * ab.length_squared() * ac.length_squared() {
         return closest_on_edges(p, a, b, c);
     }
     let ap = p - a;

@@ -21,6 +21,7 @@
 mod atomic;
 pub mod calibration;
 mod error;
+pub mod gltf;
 mod load;
 pub mod obj;
 mod prefetch;

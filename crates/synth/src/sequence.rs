@@ -1,0 +1,378 @@
+//! The whole synthesis: pose, rescale, remesh per segment, carry, add noise,
+//! and write the OBJ sequence with its truth.
+//!
+//! Output folder:
+//! - `mesh/frame_00000.obj` ...: the capture-like sequence;
+//! - `calibration.ron`: one pair per calibrated joint, `Vertex(i)` of frame 0;
+//! - `truth/joints.csv` (`frame,time,joint,x,y,z`): every skin joint's world position;
+//! - `truth/points.csv` (`frame,time,joint,point,x,y,z`): the true path of each
+//!   calibrated point (anchored to the source surface at frame 0);
+//! - `meta.json`: the settings and per-segment figures.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use serde::Serialize;
+use voltrack_core::SurfaceLocation;
+use voltrack_io::gltf::Character;
+use voltrack_io::{obj::obj_string, write_atomically};
+
+use crate::calibrate::{FoundPair, JointCentre, find_pair, to_calibration};
+use crate::index::SurfaceIndex;
+use crate::joints::select_joints;
+use crate::random::SeededRng;
+use crate::remesh::{Remeshed, remesh_to_target};
+use crate::segments::Segmenting;
+use crate::SynthError;
+
+/// Settings of one synthesis.
+#[derive(Debug, Clone)]
+pub struct SynthOptions {
+    /// Frames to write.
+    pub frames: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// Rescale so the first frame is this tall (along y, glTF's up); `None` keeps the file's size.
+    pub height_m: Option<f32>,
+    /// How often the mesh is rebuilt.
+    pub segmenting: Segmenting,
+    /// Gaussian noise added to every output coordinate, millimetres (after rescaling).
+    pub noise_sigma_mm: f32,
+    /// Seed of segment lengths, vertex order and noise.
+    pub seed: u64,
+    /// Triangles per rebuilt mesh.
+    pub triangle_target: usize,
+    /// Joints to calibrate; `None` picks limb joints.
+    pub joints: Option<Vec<String>>,
+    /// Largest voxel grid allowed, bytes.
+    pub max_grid_bytes: u64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        Self {
+            frames: 270,
+            fps: 30.0,
+            height_m: Some(1.75),
+            segmenting: Segmenting::Fixed(10),
+            noise_sigma_mm: 0.0,
+            seed: 0,
+            triangle_target: 65_000,
+            joints: None,
+            max_grid_bytes: 4 << 30,
+        }
+    }
+}
+
+/// What a synthesis produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSummary {
+    /// First frame of each segment.
+    pub segment_starts: Vec<usize>,
+    /// Triangles of each segment's mesh.
+    pub triangle_counts: Vec<usize>,
+    /// Vertices of each segment's mesh.
+    pub vertex_counts: Vec<usize>,
+    /// Calibrated pairs, with their midpoint distances from the true centres (output units).
+    pub pairs: Vec<FoundPair>,
+    /// Height of the first frame after rescaling, metres.
+    pub height_m: f32,
+    /// The uniform scale applied to the file's coordinates.
+    pub scale: f32,
+}
+
+#[derive(Serialize)]
+#[serde(untagged)]
+enum SegmentLength {
+    Fixed(usize),
+    Range([usize; 2]),
+}
+
+#[derive(Serialize)]
+struct Meta<'a> {
+    character: String,
+    height_m: f32,
+    fps: f64,
+    frames: usize,
+    joints: Vec<&'a str>,
+    segment_length: Option<SegmentLength>,
+    segment_starts: &'a [usize],
+    noise_sigma_mm: f32,
+    seed: u64,
+    triangle_target: usize,
+    triangle_counts: &'a [usize],
+}
+
+/// The current segment's mesh: connectivity and where each vertex rides on the source.
+struct Segment {
+    triangles: Vec<[u32; 3]>,
+    locations: Vec<SurfaceLocation>,
+}
+
+fn evaluate(source: &[Vec3], triangles: &[[u32; 3]], l: SurfaceLocation) -> Vec3 {
+    let [i, j, k] = triangles[l.triangle as usize];
+    let w = l.barycentric;
+    source[i as usize] * w.x + source[j as usize] * w.y + source[k as usize] * w.z
+}
+
+/// Each source vertex as a location on one of its triangles (for the no-remesh case).
+fn vertex_locations(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<SurfaceLocation> {
+    let mut out = vec![
+        SurfaceLocation {
+            triangle: u32::MAX,
+            barycentric: Vec3::ZERO
+        };
+        vertex_count
+    ];
+    for (t, tri) in triangles.iter().enumerate() {
+        for (k, &v) in tri.iter().enumerate() {
+            let slot = &mut out[v as usize];
+            if slot.triangle == u32::MAX {
+                let mut w = Vec3::ZERO;
+                w[k] = 1.0;
+                *slot = SurfaceLocation {
+                    triangle: t as u32,
+                    barycentric: w,
+                };
+            }
+        }
+    }
+    out
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), SynthError> {
+    Ok(write_atomically(path, text.as_bytes())?)
+}
+
+fn create_dir(path: &Path) -> Result<(), SynthError> {
+    std::fs::create_dir_all(path).map_err(|source| SynthError::Write {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Synthesises a capture-like sequence of `character` into `out_dir`, using
+/// index `Q` for closest-point queries on the posed source.
+pub fn synthesize<Q: SurfaceIndex>(
+    character: &Character,
+    options: &SynthOptions,
+    out_dir: &Path,
+) -> Result<SynthSummary, SynthError> {
+    character.require_skin()?;
+    if options.frames == 0 {
+        return Err(SynthError::Invalid("at least one frame is needed".into()));
+    }
+    if !(options.fps.is_finite() && options.fps > 0.0) {
+        return Err(SynthError::Invalid(format!("the frame rate must be positive, not {}", options.fps)));
+    }
+    if !(options.noise_sigma_mm.is_finite() && options.noise_sigma_mm >= 0.0) {
+        return Err(SynthError::Invalid(format!(
+            "the noise sigma must be zero or positive, not {} mm",
+            options.noise_sigma_mm
+        )));
+    }
+    options.segmenting.check().map_err(SynthError::Invalid)?;
+    let names = character.joint_names();
+    let parents = character.joint_parents();
+    let mut calibrated = select_joints(&names, &parents, options.joints.as_deref())?;
+
+    // Scale from the first frame's height.
+    let source_triangles = character.triangles();
+    let mut source = Vec::new();
+    character.posed_positions(&character.pose_at(0.0), &mut source);
+    let (lo, hi) = source
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let file_height = hi.y - lo.y;
+    let scale = match options.height_m {
+        Some(h) if h.is_finite() && h > 0.0 && file_height > 0.0 => h / file_height,
+        Some(h) => {
+            return Err(SynthError::Invalid(format!(
+                "cannot rescale a character {file_height} tall to {h} m"
+            )));
+        }
+        None => 1.0,
+    };
+
+    let mut rng = SeededRng::new(options.seed);
+    let starts = options.segmenting.starts(options.frames, &mut rng);
+    let mesh_dir = out_dir.join("mesh");
+    let truth_dir = out_dir.join("truth");
+    create_dir(&mesh_dir)?;
+    create_dir(&truth_dir)?;
+
+    let mut joints_csv = String::from("frame,time,joint,x,y,z\n");
+    let mut points_csv = String::from("frame,time,joint,point,x,y,z\n");
+    let mut segment: Option<Segment> = None;
+    let mut voxel: Option<f32> = None;
+    let mut triangle_counts = Vec::new();
+    let mut vertex_counts = Vec::new();
+    let mut truth_points: Vec<(usize, [SurfaceLocation; 2])> = Vec::new();
+    let mut pairs = Vec::new();
+    let sigma_m = f64::from(options.noise_sigma_mm) / 1000.0;
+    let mut output = Vec::new();
+
+    for frame in 0..options.frames {
+        let time_s = frame as f64 / options.fps;
+        let pose = character.pose_at(time_s);
+        character.posed_positions(&pose, &mut source);
+        for p in &mut source {
+            *p *= scale;
+        }
+        let joints: Vec<Vec3> = character.joint_positions(&pose).into_iter().map(|p| p * scale).collect();
+
+        if starts.contains(&frame) {
+            let next = match options.segmenting {
+                Segmenting::Off => Segment {
+                    triangles: source_triangles.to_vec(),
+                    locations: vertex_locations(source.len(), source_triangles),
+                },
+                _ => {
+                    let mut mesh: Remeshed = remesh_to_target::<Q>(
+                        &source,
+                        source_triangles,
+                        options.triangle_target,
+                        voxel,
+                        options.max_grid_bytes,
+                    )?;
+                    if mesh.triangles.is_empty() {
+                        return Err(SynthError::EmptySurface {
+                            frame,
+                            voxel_mm: f64::from(mesh.voxel) * 1000.0,
+                        });
+                    }
+                    voxel = Some(mesh.voxel);
+                    let mut order: Vec<u32> = (0..mesh.positions.len() as u32).collect();
+                    rng.shuffle(&mut order);
+                    mesh.reorder(&order);
+                    tracing::info!(
+                        frame,
+                        triangles = mesh.triangles.len(),
+                        voxel_mm = mesh.voxel * 1000.0,
+                        "rebuilt the mesh"
+                    );
+                    Segment {
+                        triangles: mesh.triangles,
+                        locations: mesh.locations,
+                    }
+                }
+            };
+            triangle_counts.push(next.triangles.len());
+            vertex_counts.push(next.locations.len());
+            segment = Some(next);
+        }
+        let Some(seg) = segment.as_ref() else {
+            return Err(SynthError::Invalid("the first segment does not start at frame 0".into()));
+        };
+        output.clear();
+        for l in &seg.locations {
+            let p = if l.triangle == u32::MAX {
+                Vec3::ZERO
+            } else {
+                evaluate(&source, source_triangles, *l)
+            };
+            output.push(p);
+        }
+        if sigma_m > 0.0 {
+            for p in &mut output {
+                let n = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+                *p += n * sigma_m as f32;
+            }
+        }
+        write_file(&mesh_dir.join(format!("frame_{frame:05}.obj")), &obj_string(&output, &seg.triangles))?;
+
+        if frame == 0 {
+            // Every skin joint is listed so that each calibrated one finds its parent.
+            let centres: Vec<JointCentre> = (0..names.len())
+                .map(|j| JointCentre {
+                    name: names[j].to_owned(),
+                    position: (joints[j].x, joints[j].y, joints[j].z),
+                    parent: parents[j].map(|p| names[p].to_owned()),
+                })
+                .collect();
+            let mut kept = Vec::new();
+            for &j in &calibrated {
+                match find_pair(&output, &seg.triangles, &centres, &centres[j]) {
+                    Ok(pair) => {
+                        kept.push(j);
+                        pairs.push(pair);
+                    }
+                    // A default joint without a pair (a toe tip outside the
+                    // surface, say) is left out; a requested one is an error.
+                    Err(e) if options.joints.is_none() => tracing::warn!("{e}; not calibrated"),
+                    Err(e) => return Err(e),
+                }
+            }
+            calibrated = kept;
+            if pairs.is_empty() {
+                return Err(SynthError::Invalid("no joint could be calibrated".into()));
+            }
+            for (k, p) in pairs.iter().enumerate() {
+                let (Some(la), Some(lb)) = (seg.locations.get(p.a as usize), seg.locations.get(p.b as usize)) else {
+                    return Err(SynthError::Invalid(format!("joint `{}`: pair vertex out of range", p.name)));
+                };
+                truth_points.push((calibrated[k], [*la, *lb]));
+            }
+            to_calibration(&pairs).save(&out_dir.join("calibration.ron"))?;
+        }
+
+        for (j, p) in joints.iter().enumerate() {
+            let _ = writeln!(joints_csv, "{frame},{time_s},{},{},{},{}", names[j], p.x, p.y, p.z);
+        }
+        for (j, locations) in &truth_points {
+            for (side, l) in ["a", "b"].iter().zip(locations) {
+                let p = evaluate(&source, source_triangles, *l);
+                let _ = writeln!(points_csv, "{frame},{time_s},{},{side},{},{},{}", names[*j], p.x, p.y, p.z);
+            }
+        }
+    }
+
+    write_file(&truth_dir.join("joints.csv"), &joints_csv)?;
+    write_file(&truth_dir.join("points.csv"), &points_csv)?;
+    let character_name = character
+        .path()
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let height_m = file_height * scale;
+    let meta = Meta {
+        character: character_name,
+        height_m,
+        fps: options.fps,
+        frames: options.frames,
+        joints: calibrated.iter().map(|&j| names[j]).collect(),
+        segment_length: match options.segmenting {
+            Segmenting::Off => None,
+            Segmenting::Fixed(k) => Some(SegmentLength::Fixed(k)),
+            Segmenting::Random { min, max } => Some(SegmentLength::Range([min, max])),
+        },
+        segment_starts: &starts,
+        noise_sigma_mm: options.noise_sigma_mm,
+        seed: options.seed,
+        triangle_target: options.triangle_target,
+        triangle_counts: &triangle_counts,
+    };
+    let json = serde_json::to_string_pretty(&meta).map_err(|e| SynthError::Invalid(e.to_string()))?;
+    write_file(&out_dir.join("meta.json"), &json)?;
+    Ok(SynthSummary {
+        segment_starts: starts,
+        triangle_counts,
+        vertex_counts,
+        pairs,
+        height_m,
+        scale,
+    })
+}
+
+/// The output folder's files, for callers that read them back.
+#[must_use]
+pub fn output_paths(out_dir: &Path) -> [PathBuf; 5] {
+    [
+        out_dir.join("mesh"),
+        out_dir.join("calibration.ron"),
+        out_dir.join("truth/joints.csv"),
+        out_dir.join("truth/points.csv"),
+        out_dir.join("meta.json"),
+    ]
+}

@@ -1,0 +1,247 @@
+//! End-to-end checks of synthesised sequences on the RiggedFigure fixture.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use voltrack_io::gltf::Character;
+use voltrack_io::{AnchorSpec, Calibration, FrameSource, ObjSequence, read_obj};
+use voltrack_spatial::SurfaceQuery;
+use voltrack_synth::geometry::PseudoNormals;
+use voltrack_synth::remesh::remesh_at;
+use voltrack_synth::{BruteForceSurface, Segmenting, SurfaceIndex, SynthError, SynthOptions, synthesize};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../io/tests/fixtures/gltf").join(name)
+}
+
+fn small(segmenting: Segmenting) -> SynthOptions {
+    SynthOptions {
+        frames: 6,
+        segmenting,
+        triangle_target: 3000,
+        ..SynthOptions::default()
+    }
+}
+
+/// The character's posed surface at frame `f`, scaled like the output.
+fn source_at(c: &Character, f: usize, fps: f64, scale: f32) -> Vec<Vec3> {
+    let mut p = Vec::new();
+    c.posed_positions(&c.pose_at(f as f64 / fps), &mut p);
+    p.iter().map(|v| *v * scale).collect()
+}
+
+fn read_csv(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect()
+}
+
+#[test]
+fn remeshed_segments_lie_on_the_source_and_change_topology() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = small(Segmenting::Fixed(2));
+    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    assert_eq!(summary.segment_starts, [0, 2, 4]);
+    for &n in &summary.triangle_counts {
+        let error = (n as f64 - 3000.0).abs() / 3000.0;
+        assert!(error <= 0.10, "{n} triangles for a 3000 target");
+    }
+    assert!(summary.vertex_counts.windows(2).all(|w| w[0] != w[1]), "{:?}", summary.vertex_counts);
+    assert!((summary.height_m - 1.75).abs() < 1e-4);
+
+    let mut seq = ObjSequence::open(&dir.path().join("mesh"), 30.0).unwrap();
+    let mut topologies = Vec::new();
+    for f in 0..options.frames {
+        let frame = seq.next_frame().unwrap().unwrap();
+        let source = source_at(&c, f, 30.0, summary.scale);
+        let surface = BruteForceSurface::build(&source, c.triangles());
+        // Every vertex on the posed source surface (to float precision, in metres).
+        let worst = frame
+            .positions
+            .iter()
+            .map(|p| surface.distance_to_point(*p))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 2e-5, "frame {f}: a vertex is {worst} m off the source surface");
+        if summary.segment_starts.contains(&f) {
+            // No new vertex sits on a source vertex.
+            let closest = frame
+                .positions
+                .iter()
+                .flat_map(|p| source.iter().map(move |s| (*p - *s).length()))
+                .fold(f32::INFINITY, f32::min);
+            assert!(closest > 1e-5, "frame {f}: a vertex coincides with a source vertex ({closest})");
+        }
+        topologies.push(frame.topology);
+    }
+    assert!(seq.next_frame().is_none());
+    // Connectivity changes exactly at segment starts.
+    assert_eq!(topologies[0], topologies[1]);
+    assert_ne!(topologies[1], topologies[2]);
+    assert_ne!(topologies[3], topologies[4]);
+
+    // Truth points: frame 0's equal the calibrated vertices; all lie on the source.
+    let calibration = Calibration::load(&dir.path().join("calibration.ron")).unwrap();
+    let frame0 = read_obj(&dir.path().join("mesh/frame_00000.obj")).unwrap();
+    let points = read_csv(&dir.path().join("truth/points.csv"));
+    assert_eq!(points[0], ["frame", "time", "joint", "point", "x", "y", "z"]);
+    assert_eq!(points.len() - 1, options.frames * calibration.joints.len() * 2);
+    for row in &points[1..] {
+        let f: usize = row[0].parse().unwrap();
+        let p = Vec3::new(row[4].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
+        let source = source_at(&c, f, 30.0, summary.scale);
+        let d = BruteForceSurface::build(&source, c.triangles()).distance_to_point(p);
+        assert!(d < 2e-5, "{row:?} is {d} off the surface");
+        if f == 0 {
+            let joint = calibration.joints.iter().find(|j| j.name == row[2]).unwrap();
+            let AnchorSpec::Vertex(v) = (if row[3] == "a" { joint.a } else { joint.b }) else {
+                panic!("synthetic calibrations use vertex ids");
+            };
+            assert_eq!(frame0.positions[v as usize], p);
+        }
+    }
+
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["character"], "RiggedFigure");
+    assert_eq!(meta["frames"], 6);
+    assert_eq!(meta["segment_length"], 2);
+    assert_eq!(meta["segment_starts"], serde_json::json!([0, 2, 4]));
+    assert_eq!(meta["triangle_counts"].as_array().unwrap().len(), 3);
+    assert_eq!(meta["joints"].as_array().unwrap().len(), calibration.joints.len());
+}
+
+#[test]
+fn without_remeshing_truth_follows_the_skinned_source_and_joints_are_complete() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = SynthOptions {
+        frames: 4,
+        segmenting: Segmenting::Off,
+        ..SynthOptions::default()
+    };
+    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    assert_eq!(summary.triangle_counts, [c.triangles().len()]);
+    let calibration = Calibration::load(&dir.path().join("calibration.ron")).unwrap();
+    let points = read_csv(&dir.path().join("truth/points.csv"));
+    for row in &points[1..] {
+        let f: usize = row[0].parse().unwrap();
+        let joint = calibration.joints.iter().find(|j| j.name == row[2]).unwrap();
+        let AnchorSpec::Vertex(v) = (if row[3] == "a" { joint.a } else { joint.b }) else {
+            panic!("vertex ids expected");
+        };
+        let p = Vec3::new(row[4].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
+        let skinned = source_at(&c, f, 30.0, summary.scale)[v as usize];
+        assert!((p - skinned).length() < 1e-6, "frame {f} {row:?} vs {skinned}");
+    }
+    let joints = read_csv(&dir.path().join("truth/joints.csv"));
+    assert_eq!(joints[0], ["frame", "time", "joint", "x", "y", "z"]);
+    let names = c.joint_names();
+    assert_eq!(joints.len() - 1, 4 * names.len());
+    let row = &joints[1 + 3 * names.len() + 5];
+    let expected = c.joint_positions(&c.pose_at(3.0 / 30.0))[5] * summary.scale;
+    assert_eq!(row[2], names[5]);
+    let got = Vec3::new(row[3].parse().unwrap(), row[4].parse().unwrap(), row[5].parse().unwrap());
+    assert_eq!(got, expected);
+}
+
+#[test]
+fn calibration_midpoints_sit_near_the_true_joint_centres() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = synthesize::<BruteForceSurface>(&c, &small(Segmenting::Fixed(6)), dir.path()).unwrap();
+    assert!(summary.pairs.len() >= 6, "{:?}", summary.pairs);
+    for p in &summary.pairs {
+        // Limbs of a 1.75 m figure are under 0.15 m thick; the midpoint of a
+        // chord across one stays within a few centimetres of the bone.
+        assert!(p.midpoint_distance < 0.05, "{}: {} m", p.name, p.midpoint_distance);
+    }
+}
+
+#[test]
+fn noise_moves_vertices_by_about_sigma() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = SynthOptions {
+        frames: 1,
+        segmenting: Segmenting::Off,
+        noise_sigma_mm: 2.0,
+        seed: 9,
+        ..SynthOptions::default()
+    };
+    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    let frame0 = read_obj(&dir.path().join("mesh/frame_00000.obj")).unwrap();
+    let clean = source_at(&c, 0, 30.0, summary.scale);
+    let sq: f64 = frame0
+        .positions
+        .iter()
+        .zip(&clean)
+        .map(|(a, b)| f64::from((*a - *b).length_squared()))
+        .sum();
+    let rms_per_axis_mm = (sq / (3.0 * clean.len() as f64)).sqrt() * 1000.0;
+    assert!((rms_per_axis_mm - 2.0).abs() < 0.25, "{rms_per_axis_mm} mm");
+}
+
+#[test]
+fn oversized_grids_and_unknown_joints_are_refused() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let e = synthesize::<BruteForceSurface>(
+        &c,
+        &SynthOptions {
+            max_grid_bytes: 1 << 20,
+            triangle_target: 2_000_000,
+            ..small(Segmenting::Fixed(2))
+        },
+        dir.path(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, SynthError::GridTooLarge { .. }), "{e}");
+    assert!(e.to_string().contains("MiB"), "{e}");
+    let e = synthesize::<BruteForceSurface>(
+        &c,
+        &SynthOptions {
+            joints: Some(vec!["left_elbow".into()]),
+            ..small(Segmenting::Off)
+        },
+        dir.path(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("`left_elbow`") && e.contains("arm_joint_L_2"), "{e}");
+}
+
+#[test]
+fn surface_nets_of_a_cube_is_closed_and_outward() {
+    // A unit cube, 12 triangles, counter-clockwise from outside.
+    let p: Vec<Vec3> = (0..8)
+        .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
+        .collect();
+    let t = vec![
+        [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+    ];
+    let q = BruteForceSurface::build(&p, &t);
+    let n = PseudoNormals::new(&p, &t);
+    let m = remesh_at(&p, &t, &q, &n, 0.1, 1 << 30).unwrap();
+    // Closed: every edge used exactly twice, once each way.
+    let mut edges = std::collections::HashMap::new();
+    for tri in &m.triangles {
+        for k in 0..3 {
+            *edges.entry((tri[k], tri[(k + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    assert!(edges.iter().all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1)));
+    // Outward: the signed volume is positive and near the cube's.
+    let volume: f32 = m
+        .triangles
+        .iter()
+        .map(|tri| {
+            let [a, b, c] = tri.map(|i| m.positions[i as usize]);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    assert!((volume - 1.0).abs() < 0.05, "{volume}");
+}

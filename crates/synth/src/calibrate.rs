@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use voltrack_io::{AnchorSpec, Calibration, JointCalibration};
 
 use crate::SynthError;
-use crate::geometry::ray_triangle;
+use voltrack_spatial::TriangleBvh;
 
 /// Directions tried in the half-turn around the bone (each cast both ways).
 const DIRECTIONS: usize = 36;
@@ -104,26 +104,34 @@ pub fn find_pairs(
     triangles: &[[u32; 3]],
     centres: &[JointCentre],
 ) -> Result<Vec<FoundPair>, SynthError> {
-    if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= positions.len())) {
-        return Err(SynthError::Invalid(format!(
-            "triangle {t:?} refers to a vertex beyond the mesh's {}",
-            positions.len()
-        )));
-    }
+    let surface = PairSurface::new(positions, triangles)?;
     centres
         .iter()
-        .map(|joint| find_pair(positions, triangles, centres, joint))
+        .map(|joint| surface.find_pair(centres, joint))
         .collect()
 }
 
-/// Finds the pair of one joint; `centres` holds its parent or child (for the
-/// bone direction). Triangle indices must be below `positions.len()`.
-pub fn find_pair(
-    positions: &[Vec3],
-    triangles: &[[u32; 3]],
-    centres: &[JointCentre],
-    joint: &JointCentre,
-) -> Result<FoundPair, SynthError> {
+/// A mesh prepared for pair finding (its ray-cast index built once).
+#[derive(Debug)]
+pub struct PairSurface<'a> {
+    positions: &'a [Vec3],
+    triangles: &'a [[u32; 3]],
+    bvh: TriangleBvh,
+}
+
+impl<'a> PairSurface<'a> {
+    /// Indexes the mesh; fails on out-of-range indices or non-finite positions.
+    pub fn new(positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Result<Self, SynthError> {
+        let bvh = TriangleBvh::build(positions, triangles).map_err(|source| SynthError::Spatial {
+            what: "the calibration mesh".into(),
+            source,
+        })?;
+        Ok(Self { positions, triangles, bvh })
+    }
+
+    /// Finds the pair of one joint; `centres` holds its parent or child (for the bone direction).
+    pub fn find_pair(&self, centres: &[JointCentre], joint: &JointCentre) -> Result<FoundPair, SynthError> {
+        let (positions, triangles) = (self.positions, self.triangles);
     let no_pair = |message: String| SynthError::NoPair {
         joint: joint.name.clone(),
         message,
@@ -142,23 +150,8 @@ pub fn find_pair(
         return Err(no_pair("it sits on its parent (or child), so the bone has no direction".into()));
     }
     let d = bone / reach;
-    // Only triangles within reach of the centre can be first hits worth having.
-    let near: Vec<usize> = (0..triangles.len())
-        .filter(|&t| {
-            let c = triangles[t].map(|i| positions[i as usize]);
-            let lo = c[0].min(c[1]).min(c[2]);
-            let hi = c[0].max(c[1]).max(c[2]);
-            (centre.clamp(lo, hi) - centre).length() <= reach
-        })
-        .collect();
     let first_hit = |dir: Vec3| -> Option<(f32, usize)> {
-        near.iter()
-            .filter_map(|&t| {
-                let [a, b, c] = triangles[t].map(|i| positions[i as usize]);
-                ray_triangle(centre, dir, a, b, c).map(|s| (s, t))
-            })
-            .filter(|(s, _)| *s <= reach)
-            .min_by(|x, y| x.0.total_cmp(&y.0))
+        self.bvh.cast_ray(centre, dir, reach).map(|h| (h.t, h.triangle as usize))
     };
     let u = d.any_orthonormal_vector();
     let v = d.cross(u);
@@ -199,6 +192,8 @@ pub fn find_pair(
         b,
         midpoint_distance: midpoint.distance(centre),
     })
+}
+
 }
 
 /// The calibration file of the pairs (`Vertex(i)` anchors).

@@ -10,6 +10,14 @@ pub enum SynthError {
     /// Reading the character or writing an output failed.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// A spatial index could not be built on a mesh.
+    #[error("{what}: {source}")]
+    Spatial {
+        /// Which mesh.
+        what: String,
+        /// What the index said.
+        source: voltrack_spatial::SpatialError,
+    },
     /// A file could not be written.
     #[error("{path}: {source}", path = path.display())]
     Write {

@@ -16,16 +16,16 @@
 
 pub mod calibrate;
 mod error;
-pub mod geometry;
 mod index;
 mod joints;
+pub mod pseudo_normals;
 mod random;
 pub mod remesh;
 mod segments;
 mod sequence;
 
 pub use error::SynthError;
-pub use index::{BruteForceSurface, SurfaceIndex};
+pub use index::BuildIndex;
 pub use joints::select_joints;
 pub use random::SeededRng;
 pub use segments::Segmenting;

@@ -9,8 +9,8 @@ use voltrack_core::SurfaceLocation;
 use voltrack_spatial::SurfaceQuery;
 
 use crate::SynthError;
-use crate::geometry::PseudoNormals;
-use crate::index::SurfaceIndex;
+use crate::index::BuildIndex;
+use crate::pseudo_normals::PseudoNormals;
 
 /// Smallest barycentric weight a new vertex gets on its source triangle, so
 /// that no new vertex lands on a source vertex or edge.
@@ -279,7 +279,7 @@ pub fn surface_area(positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
 /// voxel size from `start_voxel` (or an estimate from the surface area): the
 /// count of surface nets grows as 1/h², so each try rescales h by
 /// √(count/target), until within 3 % or after eight tries (the closest wins).
-pub fn remesh_to_target<Q: SurfaceIndex>(
+pub fn remesh_to_target<Q: BuildIndex>(
     positions: &[Vec3],
     triangles: &[[u32; 3]],
     triangle_target: usize,
@@ -291,7 +291,10 @@ pub fn remesh_to_target<Q: SurfaceIndex>(
             "the triangle target must be at least 8, not {triangle_target}"
         )));
     }
-    let query = Q::build(positions, triangles);
+    let query = Q::build_index(positions, triangles).map_err(|source| SynthError::Spatial {
+        what: "the posed source mesh".into(),
+        source,
+    })?;
     let normals = PseudoNormals::new(positions, triangles);
     // About 1.5 crossing edges per h² of surface, two triangles each.
     let area = surface_area(positions, triangles);

@@ -18,13 +18,13 @@ use voltrack_core::SurfaceLocation;
 use voltrack_io::gltf::Character;
 use voltrack_io::{obj::obj_string, write_atomically};
 
-use crate::calibrate::{FoundPair, JointCentre, find_pair, to_calibration};
-use crate::index::SurfaceIndex;
+use crate::calibrate::{FoundPair, JointCentre, PairSurface, to_calibration};
 use crate::joints::select_joints;
 use crate::random::SeededRng;
 use crate::remesh::{Remeshed, remesh_to_target};
 use crate::segments::Segmenting;
 use crate::SynthError;
+use voltrack_spatial::TriangleBvh;
 
 /// Settings of one synthesis.
 #[derive(Debug, Clone)]
@@ -152,9 +152,8 @@ fn create_dir(path: &Path) -> Result<(), SynthError> {
     })
 }
 
-/// Synthesises a capture-like sequence of `character` into `out_dir`, using
-/// index `Q` for closest-point queries on the posed source.
-pub fn synthesize<Q: SurfaceIndex>(
+/// Synthesises a capture-like sequence of `character` into `out_dir`.
+pub fn synthesize(
     character: &Character,
     options: &SynthOptions,
     out_dir: &Path,
@@ -229,7 +228,7 @@ pub fn synthesize<Q: SurfaceIndex>(
                     locations: vertex_locations(source.len(), source_triangles),
                 },
                 _ => {
-                    let mut mesh: Remeshed = remesh_to_target::<Q>(
+                    let mut mesh: Remeshed = remesh_to_target::<TriangleBvh>(
                         &source,
                         source_triangles,
                         options.triangle_target,
@@ -292,8 +291,9 @@ pub fn synthesize<Q: SurfaceIndex>(
                 })
                 .collect();
             let mut kept = Vec::new();
+            let surface = PairSurface::new(&output, &seg.triangles)?;
             for &j in &calibrated {
-                match find_pair(&output, &seg.triangles, &centres, &centres[j]) {
+                match surface.find_pair(&centres, &centres[j]) {
                     Ok(pair) => {
                         kept.push(j);
                         pairs.push(pair);

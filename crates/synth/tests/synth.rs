@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use voltrack_io::gltf::Character;
 use voltrack_io::{AnchorSpec, Calibration, FrameSource, ObjSequence, read_obj};
-use voltrack_spatial::SurfaceQuery;
-use voltrack_synth::geometry::PseudoNormals;
+use voltrack_spatial::{BruteForceIndex, SurfaceQuery};
+use voltrack_synth::pseudo_normals::PseudoNormals;
 use voltrack_synth::remesh::remesh_at;
-use voltrack_synth::{BruteForceSurface, Segmenting, SurfaceIndex, SynthError, SynthOptions, synthesize};
+use voltrack_synth::{Segmenting, SynthError, SynthOptions, synthesize};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../io/tests/fixtures/gltf").join(name)
@@ -43,7 +43,7 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
     let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let options = small(Segmenting::Fixed(2));
-    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    let summary = synthesize(&c, &options, dir.path()).unwrap();
     assert_eq!(summary.segment_starts, [0, 2, 4]);
     for &n in &summary.triangle_counts {
         let error = (n as f64 - 3000.0).abs() / 3000.0;
@@ -57,7 +57,7 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
     for f in 0..options.frames {
         let frame = seq.next_frame().unwrap().unwrap();
         let source = source_at(&c, f, 30.0, summary.scale);
-        let surface = BruteForceSurface::build(&source, c.triangles());
+        let surface = BruteForceIndex::new(&source, c.triangles()).unwrap();
         // Every vertex on the posed source surface (to float precision, in metres).
         let worst = frame
             .positions
@@ -92,7 +92,7 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
         let f: usize = row[0].parse().unwrap();
         let p = Vec3::new(row[4].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
         let source = source_at(&c, f, 30.0, summary.scale);
-        let d = BruteForceSurface::build(&source, c.triangles()).distance_to_point(p);
+        let d = BruteForceIndex::new(&source, c.triangles()).unwrap().distance_to_point(p);
         assert!(d < 2e-5, "{row:?} is {d} off the surface");
         if f == 0 {
             let joint = calibration.joints.iter().find(|j| j.name == row[2]).unwrap();
@@ -122,7 +122,7 @@ fn without_remeshing_truth_follows_the_skinned_source_and_joints_are_complete() 
         segmenting: Segmenting::Off,
         ..SynthOptions::default()
     };
-    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    let summary = synthesize(&c, &options, dir.path()).unwrap();
     assert_eq!(summary.triangle_counts, [c.triangles().len()]);
     let calibration = Calibration::load(&dir.path().join("calibration.ron")).unwrap();
     let points = read_csv(&dir.path().join("truth/points.csv"));
@@ -151,7 +151,7 @@ fn without_remeshing_truth_follows_the_skinned_source_and_joints_are_complete() 
 fn calibration_midpoints_sit_near_the_true_joint_centres() {
     let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let summary = synthesize::<BruteForceSurface>(&c, &small(Segmenting::Fixed(6)), dir.path()).unwrap();
+    let summary = synthesize(&c, &small(Segmenting::Fixed(6)), dir.path()).unwrap();
     assert!(summary.pairs.len() >= 6, "{:?}", summary.pairs);
     for p in &summary.pairs {
         // Limbs of a 1.75 m figure are under 0.15 m thick; the midpoint of a
@@ -171,7 +171,7 @@ fn noise_moves_vertices_by_about_sigma() {
         seed: 9,
         ..SynthOptions::default()
     };
-    let summary = synthesize::<BruteForceSurface>(&c, &options, dir.path()).unwrap();
+    let summary = synthesize(&c, &options, dir.path()).unwrap();
     let frame0 = read_obj(&dir.path().join("mesh/frame_00000.obj")).unwrap();
     let clean = source_at(&c, 0, 30.0, summary.scale);
     let sq: f64 = frame0
@@ -188,7 +188,7 @@ fn noise_moves_vertices_by_about_sigma() {
 fn oversized_grids_and_unknown_joints_are_refused() {
     let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let e = synthesize::<BruteForceSurface>(
+    let e = synthesize(
         &c,
         &SynthOptions {
             max_grid_bytes: 1 << 20,
@@ -200,7 +200,7 @@ fn oversized_grids_and_unknown_joints_are_refused() {
     .unwrap_err();
     assert!(matches!(e, SynthError::GridTooLarge { .. }), "{e}");
     assert!(e.to_string().contains("MiB"), "{e}");
-    let e = synthesize::<BruteForceSurface>(
+    let e = synthesize(
         &c,
         &SynthOptions {
             joints: Some(vec!["left_elbow".into()]),
@@ -223,7 +223,7 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
         [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
         [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
     ];
-    let q = BruteForceSurface::build(&p, &t);
+    let q = BruteForceIndex::new(&p, &t).unwrap();
     let n = PseudoNormals::new(&p, &t);
     let m = remesh_at(&p, &t, &q, &n, 0.1, 1 << 30).unwrap();
     // Closed: every edge used exactly twice, once each way.

@@ -16,9 +16,9 @@
 use std::collections::HashSet;
 use std::path::Path;
 
+use bevy_ecs::prelude::*;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
-use bevy_ecs::prelude::*;
 use voltrack_core::{
     Anchor, JointLocator, Keyframes, PairCalibration, PairKeyframes, PairOf, PointPair,
 };

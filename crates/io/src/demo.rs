@@ -185,7 +185,12 @@ impl DemoLimb {
         }
         for i in 1..along - 1 {
             for j in 0..around {
-                let (a, b, c, d) = (ring(i, j), ring(i, j + 1), ring(i + 1, j), ring(i + 1, j + 1));
+                let (a, b, c, d) = (
+                    ring(i, j),
+                    ring(i, j + 1),
+                    ring(i + 1, j),
+                    ring(i + 1, j + 1),
+                );
                 // Alternate the quad diagonal with the rebuild so connectivity differs.
                 if (i + j + rebuild as usize) % 2 == 0 {
                     triangles.push([a, b, d]);
@@ -363,7 +368,12 @@ mod tests {
                 panic!("vertex anchors expected");
             };
             let mid = (mesh.positions[a as usize] + mesh.positions[b as usize]) * 0.5;
-            assert!(mid.distance(centre) < 0.045, "{}: {}", joint.name, mid.distance(centre));
+            assert!(
+                mid.distance(centre) < 0.045,
+                "{}: {}",
+                joint.name,
+                mid.distance(centre)
+            );
         }
     }
 }

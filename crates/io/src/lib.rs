@@ -19,8 +19,8 @@
 //! ```
 
 mod atomic;
-pub mod demo;
 pub mod calibration;
+pub mod demo;
 mod error;
 pub mod gltf;
 mod load;

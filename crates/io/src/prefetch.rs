@@ -48,7 +48,9 @@ impl Prefetch {
             .spawn(move || {
                 loop {
                     let started = Instant::now();
-                    let Some(frame) = source.next_frame() else { break };
+                    let Some(frame) = source.next_frame() else {
+                        break;
+                    };
                     busy.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
                     let failed = frame.is_err();
                     // The receiver is gone: the pipeline stopped early.

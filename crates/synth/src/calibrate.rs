@@ -69,16 +69,25 @@ impl JointCentres {
             message,
         };
         let centres: Self = ron::from_str(text).map_err(|e| {
-            error(format!("line {}, column {}: {}", e.span.start.line, e.span.start.col, e.code))
+            error(format!(
+                "line {}, column {}: {}",
+                e.span.start.line, e.span.start.col, e.code
+            ))
         })?;
         for j in &centres.joints {
             if !j.point().is_finite() {
-                return Err(error(format!("joint `{}` has a non-finite position", j.name)));
+                return Err(error(format!(
+                    "joint `{}` has a non-finite position",
+                    j.name
+                )));
             }
             if let Some(p) = &j.parent
                 && !centres.joints.iter().any(|o| &o.name == p)
             {
-                return Err(error(format!("joint `{}` names parent `{p}`, which is not listed", j.name)));
+                return Err(error(format!(
+                    "joint `{}` names parent `{p}`, which is not listed",
+                    j.name
+                )));
             }
         }
         Ok(centres)
@@ -122,78 +131,104 @@ pub struct PairSurface<'a> {
 impl<'a> PairSurface<'a> {
     /// Indexes the mesh; fails on out-of-range indices or non-finite positions.
     pub fn new(positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Result<Self, SynthError> {
-        let bvh = TriangleBvh::build(positions, triangles).map_err(|source| SynthError::Spatial {
-            what: "the calibration mesh".into(),
-            source,
-        })?;
-        Ok(Self { positions, triangles, bvh })
+        let bvh =
+            TriangleBvh::build(positions, triangles).map_err(|source| SynthError::Spatial {
+                what: "the calibration mesh".into(),
+                source,
+            })?;
+        Ok(Self {
+            positions,
+            triangles,
+            bvh,
+        })
     }
 
     /// Finds the pair of one joint; `centres` holds its parent or child (for the bone direction).
-    pub fn find_pair(&self, centres: &[JointCentre], joint: &JointCentre) -> Result<FoundPair, SynthError> {
+    pub fn find_pair(
+        &self,
+        centres: &[JointCentre],
+        joint: &JointCentre,
+    ) -> Result<FoundPair, SynthError> {
         let (positions, triangles) = (self.positions, self.triangles);
-    let no_pair = |message: String| SynthError::NoPair {
-        joint: joint.name.clone(),
-        message,
-    };
-    let centre = joint.point();
-    let other = |name: &str| centres.iter().find(|c| c.name == name).map(JointCentre::point);
-    let bone = match joint.parent.as_deref().and_then(other) {
-        Some(parent) => centre - parent,
-        None => match centres.iter().find(|c| c.parent.as_deref() == Some(joint.name.as_str())) {
-            Some(child) => child.point() - centre,
-            None => return Err(no_pair("it has no parent or child joint to give the bone direction".into())),
-        },
-    };
-    let reach = bone.length();
-    if reach <= f32::EPSILON {
-        return Err(no_pair("it sits on its parent (or child), so the bone has no direction".into()));
-    }
-    let d = bone / reach;
-    let first_hit = |dir: Vec3| -> Option<(f32, usize)> {
-        self.bvh.cast_ray(centre, dir, reach).map(|h| (h.t, h.triangle as usize))
-    };
-    let u = d.any_orthonormal_vector();
-    let v = d.cross(u);
-    let mut best: Option<(f32, Vec3, usize, Vec3, usize)> = None;
-    for k in 0..DIRECTIONS {
-        let angle = std::f32::consts::PI * k as f32 / DIRECTIONS as f32;
-        let dir = u * angle.cos() + v * angle.sin();
-        let (Some((ta, fa)), Some((tb, fb))) = (first_hit(dir), first_hit(-dir)) else {
-            continue;
+        let no_pair = |message: String| SynthError::NoPair {
+            joint: joint.name.clone(),
+            message,
         };
-        let score = ta + tb + 2.0 * (ta - tb).abs();
-        if best.as_ref().is_none_or(|b| score < b.0) {
-            best = Some((score, centre + dir * ta, fa, centre - dir * tb, fb));
+        let centre = joint.point();
+        let other = |name: &str| {
+            centres
+                .iter()
+                .find(|c| c.name == name)
+                .map(JointCentre::point)
+        };
+        let bone = match joint.parent.as_deref().and_then(other) {
+            Some(parent) => centre - parent,
+            None => match centres
+                .iter()
+                .find(|c| c.parent.as_deref() == Some(joint.name.as_str()))
+            {
+                Some(child) => child.point() - centre,
+                None => {
+                    return Err(no_pair(
+                        "it has no parent or child joint to give the bone direction".into(),
+                    ));
+                }
+            },
+        };
+        let reach = bone.length();
+        if reach <= f32::EPSILON {
+            return Err(no_pair(
+                "it sits on its parent (or child), so the bone has no direction".into(),
+            ));
         }
+        let d = bone / reach;
+        let first_hit = |dir: Vec3| -> Option<(f32, usize)> {
+            self.bvh
+                .cast_ray(centre, dir, reach)
+                .map(|h| (h.t, h.triangle as usize))
+        };
+        let u = d.any_orthonormal_vector();
+        let v = d.cross(u);
+        let mut best: Option<(f32, Vec3, usize, Vec3, usize)> = None;
+        for k in 0..DIRECTIONS {
+            let angle = std::f32::consts::PI * k as f32 / DIRECTIONS as f32;
+            let dir = u * angle.cos() + v * angle.sin();
+            let (Some((ta, fa)), Some((tb, fb))) = (first_hit(dir), first_hit(-dir)) else {
+                continue;
+            };
+            let score = ta + tb + 2.0 * (ta - tb).abs();
+            if best.as_ref().is_none_or(|b| score < b.0) {
+                best = Some((score, centre + dir * ta, fa, centre - dir * tb, fb));
+            }
+        }
+        let Some((_, hit_a, tri_a, hit_b, tri_b)) = best else {
+            return Err(no_pair(format!(
+                "no direction across the bone hits the surface on both sides within {reach} of the centre; is the centre inside the mesh?"
+            )));
+        };
+        let nearest = |hit: Vec3, t: usize| -> u32 {
+            triangles[t]
+                .into_iter()
+                .min_by(|&i, &j| {
+                    hit.distance_squared(positions[i as usize])
+                        .total_cmp(&hit.distance_squared(positions[j as usize]))
+                })
+                .unwrap_or(triangles[t][0])
+        };
+        let (a, b) = (nearest(hit_a, tri_a), nearest(hit_b, tri_b));
+        if a == b {
+            return Err(no_pair(
+                "both hits are nearest the same vertex; the mesh is too coarse here".into(),
+            ));
+        }
+        let midpoint = (positions[a as usize] + positions[b as usize]) * 0.5;
+        Ok(FoundPair {
+            name: joint.name.clone(),
+            a,
+            b,
+            midpoint_distance: midpoint.distance(centre),
+        })
     }
-    let Some((_, hit_a, tri_a, hit_b, tri_b)) = best else {
-        return Err(no_pair(format!(
-            "no direction across the bone hits the surface on both sides within {reach} of the centre; is the centre inside the mesh?"
-        )));
-    };
-    let nearest = |hit: Vec3, t: usize| -> u32 {
-        triangles[t]
-            .into_iter()
-            .min_by(|&i, &j| {
-                hit.distance_squared(positions[i as usize])
-                    .total_cmp(&hit.distance_squared(positions[j as usize]))
-            })
-            .unwrap_or(triangles[t][0])
-    };
-    let (a, b) = (nearest(hit_a, tri_a), nearest(hit_b, tri_b));
-    if a == b {
-        return Err(no_pair("both hits are nearest the same vertex; the mesh is too coarse here".into()));
-    }
-    let midpoint = (positions[a as usize] + positions[b as usize]) * 0.5;
-    Ok(FoundPair {
-        name: joint.name.clone(),
-        a,
-        b,
-        midpoint_distance: midpoint.distance(centre),
-    })
-}
-
 }
 
 /// The calibration file of the pairs (`Vertex(i)` anchors).
@@ -263,20 +298,52 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_input_format_parses() {
+        let c = JointCentres::parse(
+            r#"(joints: [
+                (name: "right_elbow", position: (0.31, 1.05, 0.06), parent: Some("right_shoulder")),
+                (name: "right_shoulder", position: (0.18, 1.40, 0.02)),
+            ])"#,
+            Path::new("centres.ron"),
+        )
+        .unwrap();
+        assert_eq!(c.joints[0].parent.as_deref(), Some("right_shoulder"));
+        assert_eq!(c.joints[1].parent, None);
+        assert_eq!(c.joints[0].position, (0.31, 1.05, 0.06));
+        let e = JointCentres::parse("(joints: [(name: 1)])", Path::new("centres.ron")).unwrap_err();
+        assert!(e.to_string().starts_with("centres.ron: line 1"), "{e}");
+    }
+
+    #[test]
     fn lonely_joints_and_outside_centres_are_errors() {
         let (p, t) = tube(0.1, 4);
-        let lonely = [JointCentre { name: "x".into(), position: (0.0, 1.0, 0.0), parent: None }];
+        let lonely = [JointCentre {
+            name: "x".into(),
+            position: (0.0, 1.0, 0.0),
+            parent: None,
+        }];
         let e = find_pairs(&p, &t, &lonely).unwrap_err().to_string();
         assert!(e.contains("`x`") && e.contains("no parent"), "{e}");
         let outside = [
-            JointCentre { name: "a".into(), position: (5.0, 0.0, 0.0), parent: None },
-            JointCentre { name: "b".into(), position: (5.0, 1.0, 0.0), parent: Some("a".into()) },
+            JointCentre {
+                name: "a".into(),
+                position: (5.0, 0.0, 0.0),
+                parent: None,
+            },
+            JointCentre {
+                name: "b".into(),
+                position: (5.0, 1.0, 0.0),
+                parent: Some("a".into()),
+            },
         ];
         let e = find_pairs(&p, &t, &outside).unwrap_err().to_string();
         assert!(e.contains("inside the mesh"), "{e}");
-        let e = JointCentres::parse(r#"(joints: [(name: "a", position: (0,0,0), parent: Some("zz"))])"#, Path::new("c.ron"))
-            .unwrap_err()
-            .to_string();
+        let e = JointCentres::parse(
+            r#"(joints: [(name: "a", position: (0,0,0), parent: Some("zz"))])"#,
+            Path::new("c.ron"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("`zz`"), "{e}");
     }
 }

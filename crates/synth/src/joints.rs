@@ -20,10 +20,13 @@ pub fn select_joints(
         return requested
             .iter()
             .map(|name| {
-                names.iter().position(|n| n == name).ok_or_else(|| SynthError::UnknownJoint {
-                    name: name.clone(),
-                    available: names.join(", "),
-                })
+                names
+                    .iter()
+                    .position(|n| n == name)
+                    .ok_or_else(|| SynthError::UnknownJoint {
+                        name: name.clone(),
+                        available: names.join(", "),
+                    })
             })
             .collect();
     }
@@ -51,8 +54,16 @@ mod tests {
         assert_eq!(select_joints(&names, &parents, None).unwrap(), [1, 2]);
         let plain = ["Bone", "Bone.001"];
         assert_eq!(select_joints(&plain, &[None, Some(0)], None).unwrap(), [1]);
-        let e = select_joints(&names, &parents, Some(&["elbow".into()])).unwrap_err().to_string();
-        assert!(e.contains("`elbow`") && e.contains("torso, arm_R, arm_R_2, neck"), "{e}");
-        assert_eq!(select_joints(&names, &parents, Some(&["neck".into()])).unwrap(), [3]);
+        let e = select_joints(&names, &parents, Some(&["elbow".into()]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`elbow`") && e.contains("torso, arm_R, arm_R_2, neck"),
+            "{e}"
+        );
+        assert_eq!(
+            select_joints(&names, &parents, Some(&["neck".into()])).unwrap(),
+            [3]
+        );
     }
 }

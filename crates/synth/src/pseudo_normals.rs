@@ -47,10 +47,17 @@ impl PseudoNormals {
         const EPS: f32 = 1e-5;
         let on: Vec<usize> = (0..3).filter(|&k| bary[k] > EPS).collect();
         match on.as_slice() {
-            [k] => self.vertex.get(tri[*k] as usize).copied().unwrap_or_default(),
+            [k] => self
+                .vertex
+                .get(tri[*k] as usize)
+                .copied()
+                .unwrap_or_default(),
             [k, l] => {
                 let (i, j) = (tri[*k], tri[*l]);
-                self.edge.get(&(i.min(j), i.max(j))).copied().unwrap_or_default()
+                self.edge
+                    .get(&(i.min(j), i.max(j)))
+                    .copied()
+                    .unwrap_or_default()
             }
             _ => self.face.get(t as usize).copied().unwrap_or_default(),
         }
@@ -67,8 +74,18 @@ mod tests {
             .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
             .collect();
         let t = vec![
-            [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-            [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
         ];
         let n = PseudoNormals::new(&p, &t);
         // Corner 7 = (1,1,1) is the third corner of triangle 3 ([5, 7, 6]).

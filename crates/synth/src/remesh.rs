@@ -60,7 +60,11 @@ impl Grid {
     }
     fn coords(&self, index: usize) -> IVec3 {
         let i = index as i32;
-        IVec3::new(i % self.n.x, (i / self.n.x) % self.n.y, i / (self.n.x * self.n.y))
+        IVec3::new(
+            i % self.n.x,
+            (i / self.n.x) % self.n.y,
+            i / (self.n.x * self.n.y),
+        )
     }
 }
 
@@ -72,10 +76,15 @@ fn plan_grid(lo: Vec3, hi: Vec3, h: f32, max_grid_bytes: u64) -> Result<Grid, Sy
     let pad = 3.0 * h;
     let origin = lo - Vec3::splat(pad);
     let cells = ((hi - lo + Vec3::splat(2.0 * pad)) / h).ceil();
-    let dims = [cells.x as f64 + 1.0, cells.y as f64 + 1.0, cells.z as f64 + 1.0];
+    let dims = [
+        cells.x as f64 + 1.0,
+        cells.y as f64 + 1.0,
+        cells.z as f64 + 1.0,
+    ];
     let points = dims[0] * dims[1] * dims[2];
     let estimate = points * BYTES_PER_POINT as f64;
-    if !estimate.is_finite() || estimate > max_grid_bytes as f64 || dims.iter().any(|&d| d > 1.0e6) {
+    if !estimate.is_finite() || estimate > max_grid_bytes as f64 || dims.iter().any(|&d| d > 1.0e6)
+    {
         return Err(SynthError::GridTooLarge {
             voxel_mm: f64::from(h) * 1000.0,
             nx: dims[0] as usize,
@@ -108,11 +117,15 @@ pub fn remesh_at<Q: SurfaceQuery>(
     max_grid_bytes: u64,
 ) -> Result<Remeshed, SynthError> {
     if !(voxel.is_finite() && voxel > 0.0) {
-        return Err(SynthError::Invalid(format!("the voxel size must be positive, not {voxel}")));
+        return Err(SynthError::Invalid(format!(
+            "the voxel size must be positive, not {voxel}"
+        )));
     }
     let (lo, hi) = positions
         .iter()
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
     let grid = plan_grid(lo, hi, voxel, max_grid_bytes)?;
     let total = (grid.n.x as usize) * (grid.n.y as usize) * (grid.n.z as usize);
     let band = 1.5 * voxel;
@@ -125,8 +138,14 @@ pub fn remesh_at<Q: SurfaceQuery>(
         let c = tri.map(|i| positions[i as usize]);
         let tlo = c[0].min(c[1]).min(c[2]) - Vec3::splat(band);
         let thi = c[0].max(c[1]).max(c[2]) + Vec3::splat(band);
-        let a = ((tlo - grid.origin) / voxel).ceil().as_ivec3().max(IVec3::ZERO);
-        let b = ((thi - grid.origin) / voxel).floor().as_ivec3().min(grid.n - IVec3::ONE);
+        let a = ((tlo - grid.origin) / voxel)
+            .ceil()
+            .as_ivec3()
+            .max(IVec3::ZERO);
+        let b = ((thi - grid.origin) / voxel)
+            .floor()
+            .as_ivec3()
+            .min(grid.n - IVec3::ONE);
         for z in a.z..=b.z {
             for y in a.y..=b.y {
                 for x in a.x..=b.x {
@@ -144,7 +163,11 @@ pub fn remesh_at<Q: SurfaceQuery>(
         let p = grid.point(grid.coords(i));
         if let Some(hit) = query.project_point_with_max_dist(p, band) {
             let n = normals.at(triangles, hit.triangle, hit.barycentric);
-            let sign = if (p - hit.point).dot(n) < 0.0 { -1.0 } else { 1.0 };
+            let sign = if (p - hit.point).dot(n) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
             sdf[i] = sign * hit.distance;
         }
     }
@@ -180,7 +203,10 @@ pub fn remesh_at<Q: SurfaceQuery>(
             let around = quad_cells(p, b, c);
             // Padding keeps the surface away from the border, but a stray
             // far-away triangle could still reach it: skip such edges.
-            if around.iter().any(|cell| cell.min_element() < 0 || (*cell + IVec3::ONE).cmpge(grid.n).any()) {
+            if around
+                .iter()
+                .any(|cell| cell.min_element() < 0 || (*cell + IVec3::ONE).cmpge(grid.n).any())
+            {
                 continue;
             }
             for cell in around {
@@ -198,7 +224,11 @@ pub fn remesh_at<Q: SurfaceQuery>(
 
     let mut cell_ids: Vec<usize> = cells.keys().copied().collect();
     cell_ids.sort_unstable();
-    let vertex_of: HashMap<usize, u32> = cell_ids.iter().enumerate().map(|(v, &c)| (c, v as u32)).collect();
+    let vertex_of: HashMap<usize, u32> = cell_ids
+        .iter()
+        .enumerate()
+        .map(|(v, &c)| (c, v as u32))
+        .collect();
     let mut out_positions: Vec<Vec3> = cell_ids
         .iter()
         .map(|c| {
@@ -242,7 +272,8 @@ pub fn remesh_at<Q: SurfaceQuery>(
             barycentric: w,
         };
         let [i, j, k] = triangles[hit.triangle as usize];
-        *v = positions[i as usize] * w.x + positions[j as usize] * w.y + positions[k as usize] * w.z;
+        *v =
+            positions[i as usize] * w.x + positions[j as usize] * w.y + positions[k as usize] * w.z;
         locations.push(location);
     }
     Ok(Remeshed {
@@ -305,8 +336,13 @@ pub fn remesh_to_target<Q: BuildIndex>(
         let count = mesh.triangles.len();
         let error = |n: usize| (n as f64 - triangle_target as f64).abs() / triangle_target as f64;
         let done = error(count) <= 0.03;
-        let ratio = (count.max(1) as f32 / triangle_target as f32).sqrt().clamp(0.5, 2.0);
-        if best.as_ref().is_none_or(|b| error(count) < error(b.triangles.len())) {
+        let ratio = (count.max(1) as f32 / triangle_target as f32)
+            .sqrt()
+            .clamp(0.5, 2.0);
+        if best
+            .as_ref()
+            .is_none_or(|b| error(count) < error(b.triangles.len()))
+        {
             best = Some(mesh);
         }
         if done {

@@ -23,9 +23,9 @@ impl Segmenting {
     pub fn check(&self) -> Result<(), String> {
         match *self {
             Self::Fixed(0) => Err("the segment length must be at least 1 frame".into()),
-            Self::Random { min, max } if min == 0 || max < min => {
-                Err(format!("the segment range {min}..{max} must be at least 1 and ordered"))
-            }
+            Self::Random { min, max } if min == 0 || max < min => Err(format!(
+                "the segment range {min}..{max} must be at least 1 and ordered"
+            )),
             _ => Ok(()),
         }
     }

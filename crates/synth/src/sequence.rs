@@ -18,12 +18,12 @@ use voltrack_core::SurfaceLocation;
 use voltrack_io::gltf::Character;
 use voltrack_io::{obj::obj_string, write_atomically};
 
+use crate::SynthError;
 use crate::calibrate::{FoundPair, JointCentre, PairSurface, to_calibration};
 use crate::joints::select_joints;
 use crate::random::SeededRng;
 use crate::remesh::{Remeshed, remesh_to_target};
 use crate::segments::Segmenting;
-use crate::SynthError;
 use voltrack_spatial::TriangleBvh;
 
 /// Settings of one synthesis.
@@ -116,7 +116,8 @@ fn evaluate(source: &[Vec3], triangles: &[[u32; 3]], l: SurfaceLocation) -> Vec3
     source[i as usize] * w.x + source[j as usize] * w.y + source[k as usize] * w.z
 }
 
-/// Each source vertex as a location on one of its triangles (for the no-remesh case).
+/// Each source vertex as a location on one of its triangles (for the no-remesh
+/// case); a vertex no triangle uses gets triangle `u32::MAX`.
 fn vertex_locations(vertex_count: usize, triangles: &[[u32; 3]]) -> Vec<SurfaceLocation> {
     let mut out = vec![
         SurfaceLocation {
@@ -163,7 +164,10 @@ pub fn synthesize(
         return Err(SynthError::Invalid("at least one frame is needed".into()));
     }
     if !(options.fps.is_finite() && options.fps > 0.0) {
-        return Err(SynthError::Invalid(format!("the frame rate must be positive, not {}", options.fps)));
+        return Err(SynthError::Invalid(format!(
+            "the frame rate must be positive, not {}",
+            options.fps
+        )));
     }
     if !(options.noise_sigma_mm.is_finite() && options.noise_sigma_mm >= 0.0) {
         return Err(SynthError::Invalid(format!(
@@ -182,7 +186,9 @@ pub fn synthesize(
     character.posed_positions(&character.pose_at(0.0), &mut source);
     let (lo, hi) = source
         .iter()
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
     let file_height = hi.y - lo.y;
     let scale = match options.height_m {
         Some(h) if h.is_finite() && h > 0.0 && file_height > 0.0 => h / file_height,
@@ -219,7 +225,11 @@ pub fn synthesize(
         for p in &mut source {
             *p *= scale;
         }
-        let joints: Vec<Vec3> = character.joint_positions(&pose).into_iter().map(|p| p * scale).collect();
+        let joints: Vec<Vec3> = character
+            .joint_positions(&pose)
+            .into_iter()
+            .map(|p| p * scale)
+            .collect();
 
         if starts.contains(&frame) {
             let next = match options.segmenting {
@@ -262,24 +272,34 @@ pub fn synthesize(
             segment = Some(next);
         }
         let Some(seg) = segment.as_ref() else {
-            return Err(SynthError::Invalid("the first segment does not start at frame 0".into()));
+            return Err(SynthError::Invalid(
+                "the first segment does not start at frame 0".into(),
+            ));
         };
         output.clear();
-        for l in &seg.locations {
-            let p = if l.triangle == u32::MAX {
-                Vec3::ZERO
-            } else {
-                evaluate(&source, source_triangles, *l)
-            };
-            output.push(p);
+        if options.segmenting == Segmenting::Off {
+            output.extend_from_slice(&source);
+        } else {
+            output.extend(
+                seg.locations
+                    .iter()
+                    .map(|l| evaluate(&source, source_triangles, *l)),
+            );
         }
         if sigma_m > 0.0 {
             for p in &mut output {
-                let n = Vec3::new(rng.normal() as f32, rng.normal() as f32, rng.normal() as f32);
+                let n = Vec3::new(
+                    rng.normal() as f32,
+                    rng.normal() as f32,
+                    rng.normal() as f32,
+                );
                 *p += n * sigma_m as f32;
             }
         }
-        write_file(&mesh_dir.join(format!("frame_{frame:05}.obj")), &obj_string(&output, &seg.triangles))?;
+        write_file(
+            &mesh_dir.join(format!("frame_{frame:05}.obj")),
+            &obj_string(&output, &seg.triangles),
+        )?;
 
         if frame == 0 {
             // Every skin joint is listed so that each calibrated one finds its parent.
@@ -309,8 +329,17 @@ pub fn synthesize(
                 return Err(SynthError::Invalid("no joint could be calibrated".into()));
             }
             for (k, p) in pairs.iter().enumerate() {
-                let (Some(la), Some(lb)) = (seg.locations.get(p.a as usize), seg.locations.get(p.b as usize)) else {
-                    return Err(SynthError::Invalid(format!("joint `{}`: pair vertex out of range", p.name)));
+                // Pair vertices are corners of hit triangles, so each has a location.
+                let location = |v: u32| {
+                    seg.locations
+                        .get(v as usize)
+                        .filter(|l| l.triangle != u32::MAX)
+                };
+                let (Some(la), Some(lb)) = (location(p.a), location(p.b)) else {
+                    return Err(SynthError::Invalid(format!(
+                        "joint `{}`: pair vertex has no surface location",
+                        p.name
+                    )));
                 };
                 truth_points.push((calibrated[k], [*la, *lb]));
             }
@@ -318,12 +347,20 @@ pub fn synthesize(
         }
 
         for (j, p) in joints.iter().enumerate() {
-            let _ = writeln!(joints_csv, "{frame},{time_s},{},{},{},{}", names[j], p.x, p.y, p.z);
+            let _ = writeln!(
+                joints_csv,
+                "{frame},{time_s},{},{},{},{}",
+                names[j], p.x, p.y, p.z
+            );
         }
         for (j, locations) in &truth_points {
             for (side, l) in ["a", "b"].iter().zip(locations) {
                 let p = evaluate(&source, source_triangles, *l);
-                let _ = writeln!(points_csv, "{frame},{time_s},{},{side},{},{},{}", names[*j], p.x, p.y, p.z);
+                let _ = writeln!(
+                    points_csv,
+                    "{frame},{time_s},{},{side},{},{},{}",
+                    names[*j], p.x, p.y, p.z
+                );
             }
         }
     }
@@ -353,7 +390,8 @@ pub fn synthesize(
         triangle_target: options.triangle_target,
         triangle_counts: &triangle_counts,
     };
-    let json = serde_json::to_string_pretty(&meta).map_err(|e| SynthError::Invalid(e.to_string()))?;
+    let json =
+        serde_json::to_string_pretty(&meta).map_err(|e| SynthError::Invalid(e.to_string()))?;
     write_file(&out_dir.join("meta.json"), &json)?;
     Ok(SynthSummary {
         segment_starts: starts,

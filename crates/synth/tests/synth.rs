@@ -11,7 +11,9 @@ use voltrack_synth::remesh::remesh_at;
 use voltrack_synth::{Segmenting, SynthError, SynthOptions, synthesize};
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../io/tests/fixtures/gltf").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../io/tests/fixtures/gltf")
+        .join(name)
 }
 
 fn small(segmenting: Segmenting) -> SynthOptions {
@@ -49,7 +51,11 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
         let error = (n as f64 - 3000.0).abs() / 3000.0;
         assert!(error <= 0.10, "{n} triangles for a 3000 target");
     }
-    assert!(summary.vertex_counts.windows(2).all(|w| w[0] != w[1]), "{:?}", summary.vertex_counts);
+    assert!(
+        summary.vertex_counts.windows(2).all(|w| w[0] != w[1]),
+        "{:?}",
+        summary.vertex_counts
+    );
     assert!((summary.height_m - 1.75).abs() < 1e-4);
 
     let mut seq = ObjSequence::open(&dir.path().join("mesh"), 30.0).unwrap();
@@ -64,7 +70,10 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
             .iter()
             .map(|p| surface.distance_to_point(*p))
             .fold(0.0f32, f32::max);
-        assert!(worst < 2e-5, "frame {f}: a vertex is {worst} m off the source surface");
+        assert!(
+            worst < 2e-5,
+            "frame {f}: a vertex is {worst} m off the source surface"
+        );
         if summary.segment_starts.contains(&f) {
             // No new vertex sits on a source vertex.
             let closest = frame
@@ -72,7 +81,10 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
                 .iter()
                 .flat_map(|p| source.iter().map(move |s| (*p - *s).length()))
                 .fold(f32::INFINITY, f32::min);
-            assert!(closest > 1e-5, "frame {f}: a vertex coincides with a source vertex ({closest})");
+            assert!(
+                closest > 1e-5,
+                "frame {f}: a vertex coincides with a source vertex ({closest})"
+            );
         }
         topologies.push(frame.topology);
     }
@@ -86,16 +98,32 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
     let calibration = Calibration::load(&dir.path().join("calibration.ron")).unwrap();
     let frame0 = read_obj(&dir.path().join("mesh/frame_00000.obj")).unwrap();
     let points = read_csv(&dir.path().join("truth/points.csv"));
-    assert_eq!(points[0], ["frame", "time", "joint", "point", "x", "y", "z"]);
-    assert_eq!(points.len() - 1, options.frames * calibration.joints.len() * 2);
+    assert_eq!(
+        points[0],
+        ["frame", "time", "joint", "point", "x", "y", "z"]
+    );
+    assert_eq!(
+        points.len() - 1,
+        options.frames * calibration.joints.len() * 2
+    );
     for row in &points[1..] {
         let f: usize = row[0].parse().unwrap();
-        let p = Vec3::new(row[4].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
+        let p = Vec3::new(
+            row[4].parse().unwrap(),
+            row[5].parse().unwrap(),
+            row[6].parse().unwrap(),
+        );
         let source = source_at(&c, f, 30.0, summary.scale);
-        let d = BruteForceIndex::new(&source, c.triangles()).unwrap().distance_to_point(p);
+        let d = BruteForceIndex::new(&source, c.triangles())
+            .unwrap()
+            .distance_to_point(p);
         assert!(d < 2e-5, "{row:?} is {d} off the surface");
         if f == 0 {
-            let joint = calibration.joints.iter().find(|j| j.name == row[2]).unwrap();
+            let joint = calibration
+                .joints
+                .iter()
+                .find(|j| j.name == row[2])
+                .unwrap();
             let AnchorSpec::Vertex(v) = (if row[3] == "a" { joint.a } else { joint.b }) else {
                 panic!("synthetic calibrations use vertex ids");
             };
@@ -104,13 +132,17 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
     }
 
     let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("meta.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("meta.json")).unwrap())
+            .unwrap();
     assert_eq!(meta["character"], "RiggedFigure");
     assert_eq!(meta["frames"], 6);
     assert_eq!(meta["segment_length"], 2);
     assert_eq!(meta["segment_starts"], serde_json::json!([0, 2, 4]));
     assert_eq!(meta["triangle_counts"].as_array().unwrap().len(), 3);
-    assert_eq!(meta["joints"].as_array().unwrap().len(), calibration.joints.len());
+    assert_eq!(
+        meta["joints"].as_array().unwrap().len(),
+        calibration.joints.len()
+    );
 }
 
 #[test]
@@ -128,13 +160,24 @@ fn without_remeshing_truth_follows_the_skinned_source_and_joints_are_complete() 
     let points = read_csv(&dir.path().join("truth/points.csv"));
     for row in &points[1..] {
         let f: usize = row[0].parse().unwrap();
-        let joint = calibration.joints.iter().find(|j| j.name == row[2]).unwrap();
+        let joint = calibration
+            .joints
+            .iter()
+            .find(|j| j.name == row[2])
+            .unwrap();
         let AnchorSpec::Vertex(v) = (if row[3] == "a" { joint.a } else { joint.b }) else {
             panic!("vertex ids expected");
         };
-        let p = Vec3::new(row[4].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
+        let p = Vec3::new(
+            row[4].parse().unwrap(),
+            row[5].parse().unwrap(),
+            row[6].parse().unwrap(),
+        );
         let skinned = source_at(&c, f, 30.0, summary.scale)[v as usize];
-        assert!((p - skinned).length() < 1e-6, "frame {f} {row:?} vs {skinned}");
+        assert!(
+            (p - skinned).length() < 1e-6,
+            "frame {f} {row:?} vs {skinned}"
+        );
     }
     let joints = read_csv(&dir.path().join("truth/joints.csv"));
     assert_eq!(joints[0], ["frame", "time", "joint", "x", "y", "z"]);
@@ -143,7 +186,11 @@ fn without_remeshing_truth_follows_the_skinned_source_and_joints_are_complete() 
     let row = &joints[1 + 3 * names.len() + 5];
     let expected = c.joint_positions(&c.pose_at(3.0 / 30.0))[5] * summary.scale;
     assert_eq!(row[2], names[5]);
-    let got = Vec3::new(row[3].parse().unwrap(), row[4].parse().unwrap(), row[5].parse().unwrap());
+    let got = Vec3::new(
+        row[3].parse().unwrap(),
+        row[4].parse().unwrap(),
+        row[5].parse().unwrap(),
+    );
     assert_eq!(got, expected);
 }
 
@@ -156,8 +203,37 @@ fn calibration_midpoints_sit_near_the_true_joint_centres() {
     for p in &summary.pairs {
         // Limbs of a 1.75 m figure are under 0.15 m thick; the midpoint of a
         // chord across one stays within a few centimetres of the bone.
-        assert!(p.midpoint_distance < 0.05, "{}: {} m", p.name, p.midpoint_distance);
+        assert!(
+            p.midpoint_distance < 0.05,
+            "{}: {} m",
+            p.name,
+            p.midpoint_distance
+        );
     }
+}
+
+#[test]
+fn cesium_man_pairs_straddle_its_joints() {
+    let c = Character::load(&fixture("CesiumMan.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = SynthOptions {
+        frames: 1,
+        triangle_target: 12_000,
+        ..SynthOptions::default()
+    };
+    let summary = synthesize(&c, &options, dir.path()).unwrap();
+    // Elbows, wrists, knees and ankles at least (shoulders and hips too).
+    assert!(summary.pairs.len() >= 8, "{:?}", summary.pairs);
+    for p in &summary.pairs {
+        assert!(
+            p.midpoint_distance < 0.02,
+            "{}: {} m",
+            p.name,
+            p.midpoint_distance
+        );
+    }
+    let error = (summary.triangle_counts[0] as f64 - 12_000.0).abs() / 12_000.0;
+    assert!(error <= 0.10, "{:?}", summary.triangle_counts);
 }
 
 #[test]
@@ -210,7 +286,10 @@ fn oversized_grids_and_unknown_joints_are_refused() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("`left_elbow`") && e.contains("arm_joint_L_2"), "{e}");
+    assert!(
+        e.contains("`left_elbow`") && e.contains("arm_joint_L_2"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -220,8 +299,18 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
         .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
         .collect();
     let t = vec![
-        [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
     ];
     let q = BruteForceIndex::new(&p, &t).unwrap();
     let n = PseudoNormals::new(&p, &t);
@@ -233,7 +322,11 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
             *edges.entry((tri[k], tri[(k + 1) % 3])).or_insert(0) += 1;
         }
     }
-    assert!(edges.iter().all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1)));
+    assert!(
+        edges
+            .iter()
+            .all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1))
+    );
     // Outward: the signed volume is positive and near the cube's.
     let volume: f32 = m
         .triangles

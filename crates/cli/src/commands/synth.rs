@@ -1,0 +1,145 @@
+//! `voltrack synth`: a capture-like sequence with ground truth from a rigged glTF character.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use voltrack::io::gltf::Character;
+use voltrack_synth::{Segmenting, SynthOptions, synthesize};
+
+/// Arguments of `voltrack synth`.
+#[derive(clap::Args, Debug)]
+pub struct SynthArgs {
+    /// A skinned, animated glTF character (.glb or .gltf).
+    pub input: PathBuf,
+    /// Output folder: mesh/frame_00000.obj ..., calibration.ron, truth/, meta.json.
+    #[arg(long, short)]
+    pub out: PathBuf,
+    /// Frames to write (the animation loops).
+    #[arg(long, default_value_t = 270)]
+    pub frames: usize,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Rescale the character so its first frame is this tall, metres.
+    #[arg(long, default_value_t = 1.75, conflicts_with = "keep_size")]
+    pub height: f32,
+    /// Keep the file's own size instead of rescaling.
+    #[arg(long)]
+    pub keep_size: bool,
+    /// Rebuild the mesh every K frames.
+    #[arg(long, value_name = "K", default_value_t = 10, conflicts_with_all = ["segment_range", "no_remesh"])]
+    pub segment_length: usize,
+    /// Rebuild the mesh after a random number of frames in MIN..MAX (inclusive, seeded).
+    #[arg(long, value_name = "MIN..MAX", value_parser = parse_range, conflicts_with = "no_remesh")]
+    pub segment_range: Option<(usize, usize)>,
+    /// Output the source mesh itself (no rebuilds): truth checks without remeshing.
+    #[arg(long)]
+    pub no_remesh: bool,
+    /// Gaussian noise on every output coordinate, millimetres.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_mm: f32,
+    /// Seed of segment lengths, vertex order and noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Triangles per rebuilt mesh (the voxel size is searched for it).
+    #[arg(long, default_value_t = 65_000)]
+    pub triangles: usize,
+    /// Skin joints to calibrate, comma-separated (default: the limb joints).
+    #[arg(long, value_delimiter = ',')]
+    pub joints: Option<Vec<String>>,
+    /// Animation to play, by name (default: the first).
+    #[arg(long)]
+    pub animation: Option<String>,
+    /// Largest voxel grid allowed, MiB.
+    #[arg(long, default_value_t = 4096)]
+    pub max_grid_mib: u64,
+}
+
+fn parse_range(text: &str) -> Result<(usize, usize), String> {
+    let (lo, hi) = text
+        .split_once("..")
+        .ok_or_else(|| format!("`{text}` is not MIN..MAX"))?;
+    let lo: usize = lo
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{lo}` is not a frame count"))?;
+    let hi: usize = hi
+        .trim()
+        .trim_start_matches('=')
+        .parse()
+        .map_err(|_| format!("`{hi}` is not a frame count"))?;
+    if lo == 0 || hi < lo {
+        return Err(format!(
+            "the range {lo}..{hi} must start at 1 or more and not run backwards"
+        ));
+    }
+    Ok((lo, hi))
+}
+
+/// Runs `voltrack synth`.
+pub fn run(args: &SynthArgs) -> Result<()> {
+    let mut character = Character::load(&args.input)?;
+    if let Some(name) = &args.animation {
+        character.select_clip(name)?;
+    }
+    if args.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let segmenting = match (args.no_remesh, args.segment_range) {
+        (true, _) => Segmenting::Off,
+        (false, Some((min, max))) => Segmenting::Random { min, max },
+        (false, None) => Segmenting::Fixed(args.segment_length),
+    };
+    let options = SynthOptions {
+        frames: args.frames,
+        fps: args.fps,
+        height_m: (!args.keep_size).then_some(args.height),
+        segmenting,
+        noise_sigma_mm: args.noise_mm,
+        seed: args.seed,
+        triangle_target: args.triangles,
+        joints: args.joints.clone(),
+        max_grid_bytes: args.max_grid_mib.saturating_mul(1024 * 1024),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create the output folder {}", args.out.display()))?;
+    let started = Instant::now();
+    let summary = synthesize(&character, &options, &args.out)?;
+    let (lo, hi) = summary
+        .triangle_counts
+        .iter()
+        .fold((usize::MAX, 0), |(lo, hi), &n| (lo.min(n), hi.max(n)));
+    println!(
+        "wrote {} frames of {} ({:.3} m tall) to {} in {:.1} s: {} segments, {lo}..{hi} triangles",
+        args.frames,
+        args.input.display(),
+        summary.height_m,
+        args.out.display(),
+        started.elapsed().as_secs_f64(),
+        summary.segment_starts.len(),
+    );
+    for pair in &summary.pairs {
+        println!(
+            "  {:<28} vertices {:>7} {:>7}  midpoint {:.1} mm from the joint",
+            pair.name,
+            pair.a,
+            pair.b,
+            pair.midpoint_distance * 1000.0
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_parse_and_bad_ones_say_why() {
+        assert_eq!(parse_range("5..15"), Ok((5, 15)));
+        assert_eq!(parse_range("5..=15"), Ok((5, 15)));
+        assert!(parse_range("15..5").unwrap_err().contains("backwards"));
+        assert!(parse_range("5-15").unwrap_err().contains("MIN..MAX"));
+    }
+}

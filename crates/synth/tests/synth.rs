@@ -237,6 +237,44 @@ fn cesium_man_pairs_straddle_its_joints() {
 }
 
 #[test]
+fn random_segments_are_seeded_and_recorded() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let run = |seed: u64| {
+        let dir = tempfile::tempdir().unwrap();
+        let options = SynthOptions {
+            frames: 9,
+            seed,
+            triangle_target: 1000,
+            ..small(Segmenting::Random { min: 2, max: 4 })
+        };
+        let summary = synthesize(&c, &options, dir.path()).unwrap();
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("meta.json")).unwrap())
+                .unwrap();
+        assert_eq!(meta["segment_length"], serde_json::json!([2, 4]));
+        assert_eq!(
+            meta["segment_starts"],
+            serde_json::json!(summary.segment_starts)
+        );
+        let frame0 = std::fs::read_to_string(dir.path().join("mesh/frame_00000.obj")).unwrap();
+        (summary.segment_starts, frame0)
+    };
+    let (a, mesh_a) = run(5);
+    let (b, mesh_b) = run(5);
+    assert_eq!(a, b);
+    assert_eq!(mesh_a, mesh_b, "the same seed gives the same files");
+    assert!(
+        a.windows(2).all(|w| (2..=4).contains(&(w[1] - w[0]))),
+        "{a:?}"
+    );
+    let (_, mesh_c) = run(6);
+    assert_ne!(
+        mesh_a, mesh_c,
+        "another seed orders the vertices differently"
+    );
+}
+
+#[test]
 fn noise_moves_vertices_by_about_sigma() {
     let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
     let dir = tempfile::tempdir().unwrap();

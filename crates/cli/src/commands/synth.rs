@@ -119,13 +119,19 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         started.elapsed().as_secs_f64(),
         summary.segment_starts.len(),
     );
+    // Without rescaling the units are the file's own, not necessarily metres.
+    let (factor, unit) = if args.keep_size {
+        (1.0, "")
+    } else {
+        (1000.0, " mm")
+    };
     for pair in &summary.pairs {
         println!(
-            "  {:<28} vertices {:>7} {:>7}  midpoint {:.1} mm from the joint",
+            "  {:<28} vertices {:>7} {:>7}  midpoint {:.1}{unit} from the joint",
             pair.name,
             pair.a,
             pair.b,
-            pair.midpoint_distance * 1000.0
+            pair.midpoint_distance * factor
         );
     }
     Ok(())

@@ -83,8 +83,8 @@ fn plan_grid(lo: Vec3, hi: Vec3, h: f32, max_grid_bytes: u64) -> Result<Grid, Sy
     ];
     let points = dims[0] * dims[1] * dims[2];
     let estimate = points * BYTES_PER_POINT as f64;
-    if !estimate.is_finite() || estimate > max_grid_bytes as f64 || dims.iter().any(|&d| d > 1.0e6)
-    {
+    // Grid coordinates are i32, and point indices must fit them too.
+    if !estimate.is_finite() || estimate > max_grid_bytes as f64 || points >= f64::from(i32::MAX) {
         return Err(SynthError::GridTooLarge {
             voxel_mm: f64::from(h) * 1000.0,
             nx: dims[0] as usize,
@@ -229,7 +229,7 @@ pub fn remesh_at<Q: SurfaceQuery>(
         .enumerate()
         .map(|(v, &c)| (c, v as u32))
         .collect();
-    let mut out_positions: Vec<Vec3> = cell_ids
+    let out_positions: Vec<Vec3> = cell_ids
         .iter()
         .map(|c| {
             let (sum, n) = cells[c];
@@ -255,6 +255,8 @@ pub fn remesh_at<Q: SurfaceQuery>(
             out_triangles.push([v1, v2, v3]);
         }
     }
+
+    let (mut out_positions, out_triangles) = drop_small_pieces(out_positions, out_triangles);
 
     // Move every vertex onto the source surface, a little inside its triangle.
     let mut locations = Vec::with_capacity(out_positions.len());
@@ -282,6 +284,52 @@ pub fn remesh_at<Q: SurfaceQuery>(
         locations,
         voxel,
     })
+}
+
+/// Pieces smaller than this fraction of the largest are dropped: they are
+/// bubbles inside self-intersecting sources, not surface a capture would see.
+const SMALL_PIECE: f64 = 0.01;
+
+/// Removes connected pieces with fewer than [`SMALL_PIECE`] of the largest's
+/// vertices, and renumbers the vertices that remain.
+fn drop_small_pieces(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut parent: Vec<u32> = (0..positions.len() as u32).collect();
+    fn root(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            let up = parent[parent[x as usize] as usize];
+            parent[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    for t in &triangles {
+        for k in 1..3 {
+            let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[k]));
+            if a != b {
+                parent[a as usize] = b;
+            }
+        }
+    }
+    let mut size = vec![0usize; positions.len()];
+    for v in 0..positions.len() as u32 {
+        size[root(&mut parent, v) as usize] += 1;
+    }
+    let largest = size.iter().copied().max().unwrap_or(0);
+    let keep_from = (largest as f64 * SMALL_PIECE).ceil() as usize;
+    let mut new_index = vec![u32::MAX; positions.len()];
+    let mut kept = Vec::with_capacity(positions.len());
+    for v in 0..positions.len() {
+        if size[root(&mut parent, v as u32) as usize] >= keep_from {
+            new_index[v] = kept.len() as u32;
+            kept.push(positions[v]);
+        }
+    }
+    let triangles = triangles
+        .into_iter()
+        .filter(|t| new_index[t[0] as usize] != u32::MAX)
+        .map(|t| t.map(|v| new_index[v as usize]))
+        .collect();
+    (kept, triangles)
 }
 
 /// The four cells (by min corner) around the grid edge from `p` along the

@@ -269,7 +269,7 @@ impl DemoLimb {
             }
             best.1
         };
-        let along = [0.04, UPPER_ARM_M, length_m() - 0.01];
+        let along = [0.0, UPPER_ARM_M, length_m()];
         let joints = JOINTS
             .iter()
             .zip(along)

@@ -400,3 +400,34 @@ pub fn remesh_to_target<Q: BuildIndex>(
     }
     best.ok_or_else(|| SynthError::Invalid("remeshing did not run".into()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_pieces_are_dropped_and_vertices_renumbered() {
+        // A fan of 300 triangles around vertex 0, and one lone triangle.
+        let mut positions = vec![Vec3::ZERO];
+        let mut triangles = Vec::new();
+        for k in 0..301 {
+            let a = k as f32 * 0.01;
+            positions.push(Vec3::new(a.cos(), a.sin(), 0.0));
+            if k > 0 {
+                triangles.push([0, k, k + 1]);
+            }
+        }
+        let lone = positions.len() as u32;
+        positions.extend([
+            Vec3::splat(5.0),
+            Vec3::new(6.0, 5.0, 5.0),
+            Vec3::new(5.0, 6.0, 5.0),
+        ]);
+        triangles.insert(7, [lone, lone + 1, lone + 2]);
+        let (p, t) = drop_small_pieces(positions.clone(), triangles);
+        assert_eq!(p.len(), 302);
+        assert_eq!(t.len(), 300);
+        assert!(t.iter().flatten().all(|&v| (v as usize) < p.len()));
+        assert_eq!(p[..302], positions[..302]);
+    }
+}

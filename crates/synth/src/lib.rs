@@ -1,4 +1,5 @@
-//! Capture-like mesh sequences with ground truth, from rigged glTF characters.
+//! Capture-like mesh sequences with ground truth, from rigged glTF characters
+//! (the output folder is described in the crate README).
 //!
 //! A volumetric capture rebuilds its mesh every few frames (new vertices, new
 //! connectivity) and deforms it in between; tracking methods drift across

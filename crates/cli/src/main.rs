@@ -24,6 +24,10 @@ enum Command {
     Track(commands::track::TrackArgs),
     /// Generate a small built-in sequence, track it and print a summary.
     Demo(commands::demo::DemoArgs),
+    /// Find the vertex pair around each joint from approximate joint centres.
+    Calibrate(commands::calibrate::CalibrateArgs),
+    /// Make a capture-like sequence with ground truth from a rigged glTF character.
+    Synth(commands::synth::SynthArgs),
     /// Score a tracking result against ground truth: errors, summary, plots.
     Eval(commands::eval::EvalArgs),
 }
@@ -51,6 +55,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Track(args) => commands::track::run(args),
         Command::Demo(args) => commands::demo::run(args),
+        Command::Calibrate(args) => commands::calibrate::run(args),
+        Command::Synth(args) => commands::synth::run(args),
         Command::Eval(args) => commands::eval::run(args),
     };
     match result {

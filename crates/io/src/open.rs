@@ -13,13 +13,19 @@ pub struct OpenOptions {
     /// The mesh object to read from a container holding several (Alembic, glTF);
     /// must be `None` for OBJ and PLY sequences.
     pub object: Option<String>,
+    /// Frames to sample from an animated glTF (default: one loop of its animation).
+    pub frames: Option<usize>,
 }
 
 impl OpenOptions {
     /// Options for a sequence at `fps` frames per second, with no object chosen.
     #[must_use]
     pub fn new(fps: f64) -> Self {
-        Self { fps, object: None }
+        Self {
+            fps,
+            object: None,
+            frames: None,
+        }
     }
 }
 
@@ -153,8 +159,12 @@ pub fn open_sequence(input: &Path, options: &OpenOptions) -> Result<Box<dyn Fram
             input,
             options.object.as_deref(),
         )?)),
-        // TODO(gltf): connect `crate::gltf::GltfSource` (`.glb` / `.gltf`).
-        SequenceFormat::Gltf => Err(unsupported(input, "glTF files cannot be opened yet".into())),
+        // A skinned, animated character sampled at `fps` (one loop by default).
+        SequenceFormat::Gltf => per_file(Box::new(crate::gltf::GltfSource::open(
+            input,
+            options.fps,
+            options.frames,
+        )?)),
     }
 }
 
@@ -256,8 +266,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         crate::write_obj(&dir.path().join("o_0.obj"), &TRI, &[[0, 1, 2]]).unwrap();
         let options = OpenOptions {
-            fps: 30.0,
             object: Some("body".into()),
+            ..OpenOptions::new(30.0)
         };
         let e = open_sequence(dir.path(), &options)
             .err()
@@ -271,7 +281,10 @@ mod tests {
             .to_string();
         assert!(e.contains("take.abc"), "{e}");
         touch(dir.path(), "scan.gltf");
-        let e = open_sequence(&dir.path().join("scan.gltf"), &OpenOptions::new(30.0));
-        assert!(matches!(e, Err(IoError::Unsupported { .. })));
+        let e = open_sequence(&dir.path().join("scan.gltf"), &OpenOptions::new(30.0))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("scan.gltf"), "{e}");
     }
 }

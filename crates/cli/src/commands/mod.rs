@@ -1,5 +1,7 @@
 //! One module per subcommand.
 
+pub mod calibrate;
 pub mod demo;
 pub mod eval;
+pub mod synth;
 pub mod track;

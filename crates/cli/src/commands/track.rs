@@ -30,7 +30,7 @@ impl From<MethodArg> for Method {
 #[derive(clap::Args, Debug)]
 pub struct TrackArgs {
     /// The sequence: a folder of OBJ or PLY frames, a glob (`take/f_*.obj`),
-    /// or an Alembic archive (`take.abc`).
+    /// an Alembic archive (`take.abc`) or an animated glTF (`.glb`, `.gltf`).
     pub input: PathBuf,
     /// The calibration file (RON): the vertex pair around each joint.
     #[arg(long, short)]
@@ -45,6 +45,9 @@ pub struct TrackArgs {
     /// The mesh to track in an archive that holds several (`/performer/body`).
     #[arg(long)]
     pub object: Option<String>,
+    /// Frames to sample from an animated glTF character (default: one loop).
+    #[arg(long)]
+    pub frames: Option<usize>,
     /// The tracking method.
     #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
     pub method: MethodArg,
@@ -63,10 +66,16 @@ pub fn ensure_writable(dir: &Path) -> Result<()> {
 }
 
 /// Opens the sequence at `input` in whichever format it is.
-pub fn open_input(input: &Path, fps: f64, object: Option<&str>) -> Result<Box<dyn FrameSource>> {
+pub fn open_input(
+    input: &Path,
+    fps: f64,
+    object: Option<&str>,
+    frames: Option<usize>,
+) -> Result<Box<dyn FrameSource>> {
     let options = OpenOptions {
         fps,
         object: object.map(str::to_owned),
+        frames,
     };
     Ok(open_sequence(input, &options)?)
 }
@@ -112,7 +121,7 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
-    let source = open_input(&args.input, args.fps, args.object.as_deref())?;
+    let source = open_input(&args.input, args.fps, args.object.as_deref(), args.frames)?;
     if source.frame_count_hint().is_some_and(|n| n < 2) {
         bail!(
             "{}: the sequence has fewer than two frames; tracking needs at least two",

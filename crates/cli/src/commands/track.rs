@@ -80,7 +80,8 @@ pub fn open_input(
     Ok(open_sequence(input, &options)?)
 }
 
-/// Prints one line per joint: frames and the largest snap distance of its points.
+/// Prints one line per joint: frames and the largest snap distance of its
+/// points, and warns about joints whose predictions left the surface.
 pub fn print_summary(run: &Trajectories, seconds: f64) {
     let frames = run.frame_count();
     println!(
@@ -88,16 +89,38 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
         run.joints.len(),
         frames as f64 / seconds.max(1e-9)
     );
+    // The spread of the tracked points stands in for the body's size, so the
+    // doubt threshold follows the sequence's units.
+    let (lo, hi) = run
+        .joints
+        .iter()
+        .flat_map(|j| j.pairs.iter().flatten())
+        .flat_map(|k| k.positions)
+        .fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        });
+    let doubt = DOUBT_SHARE_OF_SPREAD * (hi - lo).length();
     for joint in &run.joints {
-        let worst = joint
+        let snaps = || joint.pairs.iter().flatten().flat_map(|k| k.snap_distances);
+        let worst = snaps().fold(0.0f32, f32::max);
+        println!("  {:<16} largest snap distance {worst:.6}", joint.name);
+        let doubtful = joint
             .pairs
             .iter()
             .flatten()
-            .flat_map(|k| k.snap_distances)
-            .fold(0.0f32, f32::max);
-        println!("  {:<16} largest snap distance {worst:.6}", joint.name);
+            .filter(|k| k.snap_distances.iter().any(|&d| d > doubt))
+            .count();
+        if doubtful > 0 {
+            tracing::warn!(
+                "joint `{}`: on {doubtful} of {frames} frames a prediction was more than {doubt:.4} from the surface (see snap_distance in points.csv); the trajectory is unreliable there",
+                joint.name
+            );
+        }
     }
 }
+
+/// A snap farther than this share of the tracked points' spread marks a frame as doubtful.
+const DOUBT_SHARE_OF_SPREAD: f32 = 0.02;
 
 /// Prints where the time went: decoding (on its own thread) and each stage.
 pub fn print_timings(world: &bevy_ecs::world::World) {

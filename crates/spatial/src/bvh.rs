@@ -6,7 +6,7 @@
 
 use std::fmt;
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::leaf_collapser::collapse;
@@ -15,6 +15,7 @@ use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::ploc::PlocBuilder;
 
+use crate::exact::closest_point_f64;
 use crate::ray::{intersect_a, ray_is_valid};
 use crate::triangle::closest_point_within;
 use crate::validate::{validate_mesh, validate_positions};
@@ -440,13 +441,40 @@ impl TriangleBvh {
     fn closest<S: NodeStack>(&self, stack: &mut S, p: Vec3A, max_dist: f32) -> Option<SurfaceHit> {
         let nodes = &self.bvh.nodes;
         let root = nodes.first()?;
+        let pd = DVec3::from(Vec3::from(p));
+        let exact = |slot: usize| {
+            let [a, b, c] = self.slot_corners[slot].map(|v| DVec3::from(Vec3::from(v)));
+            let (q, w) = closest_point_f64(pd, a, b, c);
+            (pd.distance_squared(q), q, w)
+        };
         let mut best_d2 = max_dist * max_dist;
-        let mut best: Option<(Vec3A, Vec3A, usize)> = None;
+        let mut best: Option<usize> = None;
+        // f64 distance of `best`, computed only when a near tie needs it.
+        let mut best_exact: Option<f64> = None;
+        // An f32 closest point is off by a few ulps of the coordinates, which
+        // is large next to a small distance: triangles and nodes within that
+        // slack of the best stay in play, and near ties are settled in f64.
+        let extent = root
+            .aabb()
+            .max
+            .abs()
+            .max(root.aabb().min.abs())
+            .max_element();
+        let slack = TIE_ULPS * f32::EPSILON * (p.abs().max_element() + extent);
+        let widen = |d2: f32| {
+            let d = d2.sqrt() + slack;
+            d * d
+        };
+        let narrow = |d2: f32| {
+            let d = (d2.sqrt() - slack).max(0.0);
+            d * d
+        };
+        let mut reach_d2 = widen(best_d2);
 
         let mut node = root;
         let mut node_d2 = box_distance_squared(root.aabb(), p);
         loop {
-            if node_d2 <= best_d2 {
+            if node_d2 <= reach_d2 {
                 if node.is_leaf() {
                     let first = node.first_index as usize;
                     let slots = first..first + node.prim_count as usize;
@@ -458,20 +486,39 @@ impl TriangleBvh {
                             let lo = a.min(b).min(c);
                             let hi = a.max(b).max(c);
                             let gap = (lo - p).max(p - hi).max(Vec3A::ZERO);
-                            if gap.length_squared() > best_d2 {
+                            if gap.length_squared() > reach_d2 {
                                 continue;
                             }
                         }
                         // Then its plane, which rejects about half of the rest.
-                        let Some((q, w)) = closest_point_within(p, a, b, c, best_d2) else {
+                        let Some((q, _)) = closest_point_within(p, a, b, c, reach_d2) else {
                             continue;
                         };
                         let d2 = p.distance_squared(q);
-                        // `<=` only before the first hit: a surface at exactly
-                        // max_dist is found, later ties keep the first triangle.
-                        if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
+                        let slot = first + offset;
+                        let take = match best {
+                            // `<=` before the first hit: a surface at exactly
+                            // max_dist is found.
+                            None => d2 <= best_d2,
+                            Some(_) if d2 < narrow(best_d2) => {
+                                best_exact = None;
+                                true
+                            }
+                            Some(current) if d2 <= reach_d2 => {
+                                let incumbent = *best_exact.get_or_insert_with(|| exact(current).0);
+                                let challenger = exact(slot).0;
+                                let wins = challenger < incumbent;
+                                if wins {
+                                    best_exact = Some(challenger);
+                                }
+                                wins
+                            }
+                            Some(_) => false,
+                        };
+                        if take {
+                            best = Some(slot);
                             best_d2 = d2;
-                            best = Some((q, w, first + offset));
+                            reach_d2 = widen(best_d2);
                         }
                     }
                 } else {
@@ -483,11 +530,11 @@ impl TriangleBvh {
                         std::mem::swap(&mut near_id, &mut far_id);
                         std::mem::swap(&mut near_d2, &mut far_d2);
                     }
-                    if far_d2 <= best_d2 {
+                    if far_d2 <= reach_d2 {
                         // Node ids fit u32: obvhs stores them as u32.
                         stack.push((far_d2, far_id as u32));
                     }
-                    if near_d2 <= best_d2 {
+                    if near_d2 <= reach_d2 {
                         node = &nodes[near_id];
                         node_d2 = near_d2;
                         continue;
@@ -503,14 +550,22 @@ impl TriangleBvh {
             }
         }
 
-        best.map(|(q, w, slot)| SurfaceHit {
-            point: q.into(),
-            triangle: self.bvh.primitive_indices[slot],
-            barycentric: w.into(),
-            distance: best_d2.sqrt(),
+        // The winner is recomputed in f64 (see `exact.rs`).
+        best.map(|slot| {
+            let (d2, q, w) = exact(slot);
+            SurfaceHit {
+                point: q.as_vec3(),
+                triangle: self.bvh.primitive_indices[slot],
+                barycentric: w.as_vec3(),
+                distance: d2.sqrt() as f32,
+            }
         })
     }
 }
+
+/// Distances within this many f32 ulps of the coordinates' magnitude count as
+/// tied in the f32 walk and are compared in f64.
+const TIE_ULPS: f32 = 16.0;
 
 impl SurfaceQuery for TriangleBvh {
     fn project_point_with_max_dist(&self, point: Vec3, max_dist: f32) -> Option<SurfaceHit> {

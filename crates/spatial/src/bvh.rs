@@ -25,6 +25,11 @@ use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 ///
 /// Only obvhs presets without spatial splits are offered: splits put a triangle
 /// in several leaves whose boxes need not contain it, which breaks refit.
+///
+/// On 65k-triangle capture-sized meshes (`benches/interleaved.rs`), a rebuild
+/// with `FastestBuild` costs about 0.7× a `VeryFastBuild` one, but its queries
+/// are about 1.5× slower and its refit about 1.7×: it pays off when a topology
+/// sees fewer than a few thousand queries and few refits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum BvhPreset {
     /// One triangle per leaf, no reinsertion: cheapest build, slowest queries.

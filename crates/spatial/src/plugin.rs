@@ -6,7 +6,7 @@ use voltrack_core::{
     SequenceClock, SurfaceLocation, TopologyChanged, TrackPlugin, TrackSettings, TrackSystems,
 };
 
-use crate::{SurfaceQuery, TriangleBvh};
+use crate::{BvhPreset, SurfaceQuery, TriangleBvh};
 
 /// The mesh entity's spatial index, kept in step with its [`MeshFrame`].
 #[derive(Component)]
@@ -58,7 +58,14 @@ pub fn rebuild_or_refit_index(
             }
             Some(mut index) => index.0.rebuild(&frame.positions, &frame.triangles)?,
             None => {
-                let bvh = TriangleBvh::build(&frame.positions, &frame.triangles)?;
+                // A tracker makes a few dozen queries a frame, so build time
+                // matters more than query time: the fastest build wins
+                // (see the spatial crate's benchmarks).
+                let bvh = TriangleBvh::build_with_preset(
+                    &frame.positions,
+                    &frame.triangles,
+                    BvhPreset::FastestBuild,
+                )?;
                 commands.entity(entity).insert(SurfaceIndex(bvh));
             }
         }

@@ -23,6 +23,7 @@ mod atomic;
 pub mod calibration;
 pub mod demo;
 mod error;
+mod file_sequence;
 pub mod gltf;
 mod load;
 mod memory;

@@ -6,13 +6,11 @@
 //! triangle fans.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
-use voltrack_core::MeshFrame;
 
-use crate::sequence::list_frames;
-use crate::{FrameSource, IoError, TopologyTracker, validate_frame};
+use crate::IoError;
 
 /// Positions and triangles parsed from one OBJ file.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -120,87 +118,18 @@ pub fn write_obj(path: &Path, positions: &[Vec3], triangles: &[[u32; 3]]) -> Res
     crate::atomic::write_atomically(path, obj_string(positions, triangles).as_bytes())
 }
 
-/// A folder or glob of OBJ files, one frame each, in natural order.
-#[derive(Debug)]
-pub struct ObjSequence {
-    files: Vec<PathBuf>,
-    next: usize,
-    fps: f64,
-    topology: TopologyTracker,
-    failed: bool,
-}
-
-impl ObjSequence {
-    /// Lists the frames of `input` (a folder, a glob such as `take/f_*.obj`, or one file).
-    /// Frame `i` is at time `i / fps` seconds.
-    pub fn open(input: &Path, fps: f64) -> Result<Self, IoError> {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(IoError::NoFrames {
-                input: input.display().to_string(),
-                message: format!("the frame rate must be positive, not {fps}"),
-            });
-        }
-        Ok(Self {
-            files: list_frames(input, &["obj"])?,
-            next: 0,
-            fps,
-            topology: TopologyTracker::default(),
-            failed: false,
-        })
-    }
-
-    /// The files, in frame order.
-    #[must_use]
-    pub fn files(&self) -> &[PathBuf] {
-        &self.files
-    }
-
-    fn read(&mut self, index: usize) -> Result<MeshFrame, IoError> {
-        let path = &self.files[index];
-        let mesh = read_obj(path)?;
-        let frame = MeshFrame {
-            topology: self.topology.key_for(mesh.positions.len(), &mesh.triangles),
-            positions: mesh.positions,
-            triangles: mesh.triangles,
-            frame_index: index,
-            time_s: index as f64 / self.fps,
-            origin: path.display().to_string(),
-        };
-        validate_frame(&frame)?;
-        Ok(frame)
-    }
-}
-
-impl FrameSource for ObjSequence {
-    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
-        if self.failed || self.next >= self.files.len() {
-            return None;
-        }
-        let index = self.next;
-        self.next += 1;
-        let frame = self.read(index);
-        self.failed = frame.is_err();
-        Some(frame)
-    }
-
-    fn frame_count_hint(&self) -> Option<usize> {
-        Some(self.files.len())
-    }
-
-    fn describe(&self) -> String {
-        let dir = self
-            .files
-            .first()
-            .and_then(|f| f.parent())
-            .map(|d| d.display().to_string())
-            .unwrap_or_default();
-        format!("{} OBJ files in {dir}", self.files.len())
-    }
-}
+crate::file_sequence::file_sequence_type!(
+    /// A folder or glob of OBJ files, one frame each, in natural order.
+    ObjSequence,
+    "obj",
+    "OBJ",
+    |path| read_obj(path).map(|m| (m.positions, m.triangles))
+);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::FrameSource as _;
 
     fn parse(text: &str) -> Result<ObjMesh, IoError> {
         parse_obj(text.as_bytes(), Path::new("t.obj"))

@@ -24,13 +24,11 @@
 //! triangle lists.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
-use voltrack_core::MeshFrame;
 
-use crate::sequence::list_frames;
-use crate::{FrameSource, IoError, TopologyTracker, validate_frame};
+use crate::IoError;
 
 /// How the body of a written PLY file is encoded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -948,83 +946,13 @@ pub fn write_ply(
     crate::atomic::write_atomically(path, &ply_bytes(positions, triangles, encoding))
 }
 
-/// A folder or glob of PLY files, one frame each, in natural order.
-#[derive(Debug)]
-pub struct PlySequence {
-    files: Vec<PathBuf>,
-    next: usize,
-    fps: f64,
-    topology: TopologyTracker,
-    failed: bool,
-}
-
-impl PlySequence {
-    /// Lists the frames of `input` (a folder, a glob such as `take/f_*.ply`, or one file).
-    /// Frame `i` is at time `i / fps` seconds.
-    pub fn open(input: &Path, fps: f64) -> Result<Self, IoError> {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(IoError::NoFrames {
-                input: input.display().to_string(),
-                message: format!("the frame rate must be positive, not {fps}"),
-            });
-        }
-        Ok(Self {
-            files: list_frames(input, &["ply"])?,
-            next: 0,
-            fps,
-            topology: TopologyTracker::default(),
-            failed: false,
-        })
-    }
-
-    /// The files, in frame order.
-    #[must_use]
-    pub fn files(&self) -> &[PathBuf] {
-        &self.files
-    }
-
-    fn read(&mut self, index: usize) -> Result<MeshFrame, IoError> {
-        let path = &self.files[index];
-        let mesh = read_ply(path)?;
-        let frame = MeshFrame {
-            topology: self.topology.key_for(mesh.positions.len(), &mesh.triangles),
-            positions: mesh.positions,
-            triangles: mesh.triangles,
-            frame_index: index,
-            time_s: index as f64 / self.fps,
-            origin: path.display().to_string(),
-        };
-        validate_frame(&frame)?;
-        Ok(frame)
-    }
-}
-
-impl FrameSource for PlySequence {
-    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
-        if self.failed || self.next >= self.files.len() {
-            return None;
-        }
-        let index = self.next;
-        self.next += 1;
-        let frame = self.read(index);
-        self.failed = frame.is_err();
-        Some(frame)
-    }
-
-    fn frame_count_hint(&self) -> Option<usize> {
-        Some(self.files.len())
-    }
-
-    fn describe(&self) -> String {
-        let dir = self
-            .files
-            .first()
-            .and_then(|f| f.parent())
-            .map(|d| d.display().to_string())
-            .unwrap_or_default();
-        format!("{} PLY files in {dir}", self.files.len())
-    }
-}
+crate::file_sequence::file_sequence_type!(
+    /// A folder or glob of PLY files, one frame each, in natural order.
+    PlySequence,
+    "ply",
+    "PLY",
+    |path| read_ply(path).map(|m| (m.positions, m.triangles))
+);
 
 #[cfg(test)]
 mod tests {

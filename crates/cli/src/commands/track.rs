@@ -96,9 +96,10 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
         .iter()
         .flat_map(|j| j.pairs.iter().flatten())
         .flat_map(|k| k.positions)
-        .fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p), hi.max(p))
-        });
+        .fold(
+            (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
     let doubt = DOUBT_SHARE_OF_SPREAD * (hi - lo).length();
     for joint in &run.joints {
         let snaps = || joint.pairs.iter().flatten().flat_map(|k| k.snap_distances);

@@ -1,0 +1,133 @@
+//! What every one-file-per-frame format shares: listing, timing, topology keys.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use voltrack_core::MeshFrame;
+
+use crate::sequence::list_frames;
+use crate::{FrameSource, IoError, TopologyTracker, validate_frame};
+
+/// Reads one file's vertices (in file order) and triangles.
+pub(crate) type ReadMesh = fn(&Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), IoError>;
+
+/// A folder or glob of mesh files, one frame each, in natural order.
+#[derive(Debug)]
+pub(crate) struct FileSequence {
+    files: Vec<PathBuf>,
+    next: usize,
+    fps: f64,
+    topology: TopologyTracker,
+    failed: bool,
+    format: &'static str,
+    read: ReadMesh,
+}
+
+impl FileSequence {
+    /// Lists the `extension` files of `input`; frame `i` is at `i / fps` seconds.
+    pub(crate) fn open(
+        input: &Path,
+        fps: f64,
+        extension: &str,
+        format: &'static str,
+        read: ReadMesh,
+    ) -> Result<Self, IoError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(IoError::NoFrames {
+                input: input.display().to_string(),
+                message: format!("the frame rate must be positive, not {fps}"),
+            });
+        }
+        Ok(Self {
+            files: list_frames(input, &[extension])?,
+            next: 0,
+            fps,
+            topology: TopologyTracker::default(),
+            failed: false,
+            format,
+            read,
+        })
+    }
+
+    pub(crate) fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    fn read(&mut self, index: usize) -> Result<MeshFrame, IoError> {
+        let path = &self.files[index];
+        let (positions, triangles) = (self.read)(path)?;
+        let frame = MeshFrame {
+            topology: self.topology.key_for(positions.len(), &triangles),
+            positions,
+            triangles,
+            frame_index: index,
+            time_s: index as f64 / self.fps,
+            origin: path.display().to_string(),
+        };
+        validate_frame(&frame)?;
+        Ok(frame)
+    }
+}
+
+impl FrameSource for FileSequence {
+    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
+        if self.failed || self.next >= self.files.len() {
+            return None;
+        }
+        let index = self.next;
+        self.next += 1;
+        let frame = self.read(index);
+        self.failed = frame.is_err();
+        Some(frame)
+    }
+
+    fn frame_count_hint(&self) -> Option<usize> {
+        Some(self.files.len())
+    }
+
+    fn describe(&self) -> String {
+        let dir = self
+            .files
+            .first()
+            .and_then(|f| f.parent())
+            .map(|d| d.display().to_string())
+            .unwrap_or_default();
+        format!("{} {} files in {dir}", self.files.len(), self.format)
+    }
+}
+
+/// Declares a public per-format sequence type over [`FileSequence`].
+macro_rules! file_sequence_type {
+    ($(#[$doc:meta])* $name:ident, $extension:literal, $format:literal, $read:expr) => {
+        $(#[$doc])*
+        #[derive(Debug)]
+        pub struct $name(crate::file_sequence::FileSequence);
+
+        impl $name {
+            #[doc = concat!("Lists the frames of `input` (a folder, a glob such as `take/f_*.", $extension, "`, or one file).")]
+            /// Frame `i` is at time `i / fps` seconds.
+            pub fn open(input: &std::path::Path, fps: f64) -> Result<Self, crate::IoError> {
+                crate::file_sequence::FileSequence::open(input, fps, $extension, $format, $read).map(Self)
+            }
+
+            /// The files, in frame order.
+            #[must_use]
+            pub fn files(&self) -> &[std::path::PathBuf] {
+                self.0.files()
+            }
+        }
+
+        impl crate::FrameSource for $name {
+            fn next_frame(&mut self) -> Option<Result<voltrack_core::MeshFrame, crate::IoError>> {
+                self.0.next_frame()
+            }
+            fn frame_count_hint(&self) -> Option<usize> {
+                self.0.frame_count_hint()
+            }
+            fn describe(&self) -> String {
+                self.0.describe()
+            }
+        }
+    };
+}
+pub(crate) use file_sequence_type;

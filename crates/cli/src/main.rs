@@ -30,6 +30,8 @@ enum Command {
     Synth(commands::synth::SynthArgs),
     /// Score a tracking result against ground truth: errors, summary, plots.
     Eval(commands::eval::EvalArgs),
+    /// Generate, track and score the standard matrix of cases; print the accuracy table.
+    Report(commands::report::ReportArgs),
 }
 
 fn init_logging(verbose: u8) {
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Synth(args) => commands::synth::run(args),
         Command::Eval(args) => commands::eval::run(args),
+        Command::Report(args) => commands::report::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,5 +3,6 @@
 pub mod calibrate;
 pub mod demo;
 pub mod eval;
+pub mod report;
 pub mod synth;
 pub mod track;

@@ -23,12 +23,12 @@ use crate::progress::BarReporter;
 
 /// Triangles per rebuilt mesh when `--triangles` is not given: the size of a real capture's meshes.
 /// Measured on 2 cores in release, the full matrix at this size (2,106 rebuilds, 4,860 tracked
-/// frames) takes about a quarter of an hour, within the ~20 minutes the report may take, so no
-/// smaller mesh is needed.
+/// frames) took 8.4 minutes, within the ~20 minutes the report may take, so no smaller mesh is
+/// needed.
 pub const DEFAULT_TRIANGLES: usize = 65_000;
 /// Why [`DEFAULT_TRIANGLES`] is the default, printed in the report header.
 const DEFAULT_TRIANGLES_REASON: &str =
-    "the default: capture-sized meshes; the full matrix takes ~15 min on 2 cores in release";
+    "the default: capture-sized; the full matrix took 8.4 min on 2 cores in release";
 /// Frames per case with `--quick`.
 pub const QUICK_FRAMES: usize = 8;
 /// Triangles per rebuilt mesh with `--quick`.

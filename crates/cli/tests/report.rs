@@ -8,7 +8,14 @@ fn quick_report_lists_every_case_with_a_score() {
     let work = tempfile::tempdir().unwrap();
     let characters = Path::new(env!("CARGO_MANIFEST_DIR")).join("../io/tests/fixtures/gltf");
     let out = Command::new(env!("CARGO_BIN_EXE_voltrack"))
-        .args(["report", "--quick", "--frames", "6", "--characters", "RiggedSimple"])
+        .args([
+            "report",
+            "--quick",
+            "--frames",
+            "6",
+            "--characters",
+            "RiggedSimple",
+        ])
         .arg("--characters-dir")
         .arg(&characters)
         .arg("--out")
@@ -41,7 +48,10 @@ fn quick_report_lists_every_case_with_a_score() {
     assert!(stdout.contains(&table), "{table}");
     let csv = std::fs::read_to_string(work.path().join("report.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7, "{csv}");
-    assert!(csv.lines().skip(1).all(|l| l.contains(",paper,ok,")), "{csv}");
+    assert!(
+        csv.lines().skip(1).all(|l| l.contains(",paper,ok,")),
+        "{csv}"
+    );
     let truth = work.path().join("truth/RiggedSimple_seg5_noise1mm");
     assert!(truth.join("meta.json").is_file());
     assert!(!truth.join("mesh").exists());

@@ -83,7 +83,11 @@ struct Settings {
 
 impl Settings {
     fn from_args(args: &ReportArgs) -> Result<Self> {
-        let names: Vec<&str> = args.methods.iter().map(|&m| Method::from(m).name()).collect();
+        let names: Vec<&str> = args
+            .methods
+            .iter()
+            .map(|&m| Method::from(m).name())
+            .collect();
         if names.is_empty() {
             bail!("--methods needs at least one method");
         }
@@ -225,10 +229,7 @@ impl CaseRunner for Runner {
                 .context(format!("generating {}", truth.slug()))
                 .into());
         }
-        eprintln!(
-            "  generated in {:.1} s",
-            started.elapsed().as_secs_f64()
-        );
+        eprintln!("  generated in {:.1} s", started.elapsed().as_secs_f64());
         Ok(())
     }
 
@@ -242,8 +243,9 @@ impl CaseRunner for Runner {
         let tracked = track_case(case, truth_dir, result_dir);
         if !self.keep_meshes && self.tracked_of_truth >= self.methods {
             let mesh_dir = truth_dir.join("mesh");
-            std::fs::remove_dir_all(&mesh_dir)
-                .with_context(|| format!("deleting the tracked frames in {}", mesh_dir.display()))?;
+            std::fs::remove_dir_all(&mesh_dir).with_context(|| {
+                format!("deleting the tracked frames in {}", mesh_dir.display())
+            })?;
         }
         Ok(tracked?)
     }
@@ -319,8 +321,8 @@ mod tests {
     }
 
     fn settings(args: &[&str]) -> Settings {
-        let cli = Cli::try_parse_from(std::iter::once("report").chain(args.iter().copied()))
-            .unwrap();
+        let cli =
+            Cli::try_parse_from(std::iter::once("report").chain(args.iter().copied())).unwrap();
         Settings::from_args(&cli.report).unwrap()
     }
 
@@ -329,7 +331,10 @@ mod tests {
         let s = settings(&[]);
         assert_eq!(s.matrix, Matrix::standard(&["paper"]));
         assert_eq!(s.triangles, DEFAULT_TRIANGLES);
-        assert!(s.header().contains("65000 triangles per rebuilt mesh (the default"));
+        assert!(
+            s.header()
+                .contains("65000 triangles per rebuilt mesh (the default")
+        );
     }
 
     #[test]

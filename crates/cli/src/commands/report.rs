@@ -242,10 +242,14 @@ impl CaseRunner for Runner {
         self.tracked_of_truth += 1;
         let tracked = track_case(case, truth_dir, result_dir);
         if !self.keep_meshes && self.tracked_of_truth >= self.methods {
+            // The frames are only needed for tracking; failing to delete them costs disk, not the case.
             let mesh_dir = truth_dir.join("mesh");
-            std::fs::remove_dir_all(&mesh_dir).with_context(|| {
-                format!("deleting the tracked frames in {}", mesh_dir.display())
-            })?;
+            if let Err(error) = std::fs::remove_dir_all(&mesh_dir) {
+                tracing::warn!(
+                    "cannot delete the tracked frames in {}: {error}",
+                    mesh_dir.display()
+                );
+            }
         }
         Ok(tracked?)
     }

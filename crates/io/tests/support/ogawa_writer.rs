@@ -1,5 +1,6 @@
-//! A minimal Alembic-on-Ogawa writer for tests and benches: one PolyMesh, optionally
-//! under one animated translate Xform, uniform time sampling. It lays the file out the
+//! A minimal Alembic-on-Ogawa writer for tests and benches: one PolyMesh (its
+//! connectivity may change from sample to sample), optionally under one animated
+//! translate Xform, uniform time sampling from 0. It lays the file out the
 //! way the reference library does (children before parents, identical sample blocks
 //! shared unless asked not to), so it can also build the malformed variants tests need.
 #![allow(dead_code)]
@@ -14,6 +15,21 @@ pub struct Sample {
     pub positions: Vec<[f32; 3]>,
     pub face_indices: Vec<i32>,
     pub face_counts: Vec<i32>,
+}
+
+impl Sample {
+    /// A sample of counter-clockwise triangles, each stored as the clockwise face
+    /// `[a, c, b]` so that the reader's fan gives back exactly `[a, b, c]`.
+    pub fn from_triangles(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Self {
+        Self {
+            positions: positions.to_vec(),
+            face_indices: triangles
+                .iter()
+                .flat_map(|&[a, b, c]| [a, c, b].map(|i| i as i32))
+                .collect(),
+            face_counts: vec![3; triangles.len()],
+        }
+    }
 }
 
 /// Ogawa byte stream under construction.
@@ -215,11 +231,21 @@ pub const POLYMESH_MD: &str = "schema=AbcGeom_PolyMesh_v1;schemaBaseType=AbcGeom
 pub const XFORM_MD: &str = "schema=AbcGeom_Xform_v3;schemaObjTitle=AbcGeom_Xform_v3:.xform";
 
 /// An archive with PolyMesh `/mesh`, or `/xf/mesh` when `translations` (one per sample)
-/// are given for a parent Xform.
+/// are given for a parent Xform, sampled at 24 fps.
 pub fn mesh_archive(
     samples: &[Sample],
     translations: Option<&[[f64; 3]]>,
     share_blocks: bool,
+) -> Vec<u8> {
+    mesh_archive_at(samples, translations, share_blocks, 24.0)
+}
+
+/// Like [`mesh_archive`], sample `i` at `i / fps` seconds.
+pub fn mesh_archive_at(
+    samples: &[Sample],
+    translations: Option<&[[f64; 3]]>,
+    share_blocks: bool,
+    fps: f64,
 ) -> Vec<u8> {
     let mut o = Ogawa::new(share_blocks);
     let props = polymesh_props(&mut o, samples);
@@ -244,7 +270,7 @@ pub fn mesh_archive(
         }
     };
     let top = object(&mut o, 0, &[top_child]);
-    let root = root(&mut o, top, 24.0);
+    let root = root(&mut o, top, fps);
     o.finish(root)
 }
 

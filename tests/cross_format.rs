@@ -34,7 +34,9 @@ use voltrack::io::gltf::GltfSource;
 use voltrack::io::{FrameSource, OpenOptions, PlyEncoding, open_sequence, write_obj, write_ply};
 
 const FPS: f64 = 30.0;
-const GLTF_FRAMES: usize = 20;
+// 24 frames: at 30 fps, frame 23 is the first where `23 * (1 / 30)` and `23 / 30`
+// differ (by one bit), so the Alembic times are compared where they round apart.
+const GLTF_FRAMES: usize = 24;
 
 fn character_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/io/tests/fixtures/gltf/RiggedFigure.glb")
@@ -298,14 +300,14 @@ fn a_gltf_character_tracks_the_same_from_obj_ply_and_alembic() {
 #[test]
 fn a_remeshed_sequence_tracks_the_same_from_obj_ply_and_alembic() {
     let demo = DemoLimb {
-        frames: 16,
+        frames: 24,
         triangles: 3_000,
         remesh_every: 3,
         ..DemoLimb::default()
     };
     assert_eq!(demo.fps, FPS);
     let frames = decode_all(demo.source());
-    assert_eq!(topology_changes(&frames), [3, 6, 9, 12, 15]);
+    assert_eq!(topology_changes(&frames), [3, 6, 9, 12, 15, 18, 21]);
     let dir = tempfile::tempdir().unwrap();
     let written = write_formats(dir.path(), &frames);
     for (name, input) in [

@@ -1,44 +1,81 @@
 //! Decoding speed of each format through its `FrameSource`, side by side.
 //!
-//! The sequence is 30 frames of a deforming sphere with 32,514 vertices and
-//! 65,024 triangles (the size of one volumetric-capture frame), written into a
-//! temporary folder as OBJ and as PLY. Each benchmark decodes the whole
-//! sequence; throughput is reported in frames per second, and the per-frame
-//! cost is what matters (a capture is hundreds of frames of this size). The
-//! frame count only has to be large enough to hide opening the sequence.
+//! The sequence is 270 frames (9 s at 30 fps) of a deforming sphere with about
+//! 32,500 vertices and 65,000 triangles (the size of one volumetric-capture
+//! frame), its mesh rebuilt every 9 frames as a capture's is (alternately 256
+//! and 257 slices around). It is written into a temporary folder as OBJ, as
+//! binary and ASCII PLY, and as one Alembic archive (by the test writer in
+//! `tests/support/ogawa_writer.rs`), each format only when a benchmark that
+//! reads it is run. Each benchmark decodes the whole sequence; throughput is
+//! reported in frames per second, and the per-frame cost is what matters.
+//! `VOLTRACK_DECODE_FRAMES=30` shortens the sequence for a quick run.
 //!
 //! The peers to beat read the same files: `tobj_load_obj` with tobj 4.0.5, the
 //! usual Rust OBJ loader, and `ply_rs_bw_read_ply` with ply-rs-bw 4.0.1, the
 //! maintained Rust PLY crate, into its generic records. Neither tracks
-//! topology nor validates, so they do less work than the sources.
+//! topology nor validates, so they do less work than the sources. The
+//! baseline `copy_decoded_frames` clones the decoded frames out of memory: the
+//! floor any reader pays to hand frames over.
+//!
+//! `VOLTRACK_ALEMBIC_BENCH=path.abc` also times a real archive
+//! (`tools/alembic-fixtures/make_fixtures.py --bench DIR` writes one with the
+//! reference library) as `alembic_external`.
 //!
 //! ```text
 //! cargo bench -p voltrack-io --bench decode -- --warm-up-time 1 --measurement-time 3
+//! cargo bench -p voltrack-io --bench decode -- --warm-up-time 1 --measurement-time 3 'obj_sequence|ply_binary|alembic_archive|copy'
 //! ```
 
+#[path = "../tests/support/ogawa_writer.rs"]
+mod ogawa_writer;
+
+use std::cell::OnceCell;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
-use voltrack_io::{FrameSource, ObjSequence, PlyEncoding, PlySequence, write_obj, write_ply};
+use voltrack_core::MeshFrame;
+use voltrack_io::{
+    AlembicSource, FrameSource, ObjSequence, PlyEncoding, PlySequence, write_obj, write_ply,
+};
 
-const FRAMES: usize = 30;
+const DEFAULT_FRAMES: usize = 270;
+const FPS: f64 = 30.0;
 const STACKS: u32 = 128;
 const SLICES: u32 = 256;
+/// Frames between mesh rebuilds.
+const TOPOLOGY_BLOCK: usize = 9;
 
-/// A UV sphere with pole fans: `(STACKS - 1) * SLICES + 2` vertices and
-/// `2 * SLICES * (STACKS - 1)` triangles.
-fn sphere_triangles() -> Vec<[u32; 3]> {
-    let ring = |s: u32, j: u32| 1 + (s - 1) * SLICES + j % SLICES;
-    let south = 1 + (STACKS - 1) * SLICES;
+/// The frame count: `VOLTRACK_DECODE_FRAMES`, else 270.
+fn frame_count() -> usize {
+    match std::env::var("VOLTRACK_DECODE_FRAMES") {
+        Ok(v) => v
+            .parse()
+            .ok()
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| panic!("VOLTRACK_DECODE_FRAMES={v} is not a positive number")),
+        Err(_) => DEFAULT_FRAMES,
+    }
+}
+
+/// Slices around the sphere at frame `f`: the mesh changes every block.
+fn slices_at(f: usize) -> u32 {
+    SLICES + ((f / TOPOLOGY_BLOCK) % 2) as u32
+}
+
+/// A UV sphere with pole fans: `(STACKS - 1) * slices + 2` vertices and
+/// `2 * slices * (STACKS - 1)` triangles.
+fn sphere_triangles(slices: u32) -> Vec<[u32; 3]> {
+    let ring = |s: u32, j: u32| 1 + (s - 1) * slices + j % slices;
+    let south = 1 + (STACKS - 1) * slices;
     let mut tris = Vec::new();
-    for j in 0..SLICES {
+    for j in 0..slices {
         tris.push([0, ring(1, j), ring(1, j + 1)]);
         tris.push([south, ring(STACKS - 1, j + 1), ring(STACKS - 1, j)]);
     }
     for s in 1..STACKS - 1 {
-        for j in 0..SLICES {
+        for j in 0..slices {
             let (a, b, c, d) = (
                 ring(s, j),
                 ring(s, j + 1),
@@ -53,7 +90,7 @@ fn sphere_triangles() -> Vec<[u32; 3]> {
 }
 
 /// The sphere at frame `f`: its radius ripples with latitude, longitude and time.
-fn sphere_positions(f: usize) -> Vec<Vec3> {
+fn sphere_positions(f: usize, slices: u32) -> Vec<Vec3> {
     let t = f as f32 * 0.1;
     let point = |theta: f32, phi: f32| {
         let r = 1.0 + 0.05 * (3.0 * theta + t).sin() * (2.0 * phi - t).cos();
@@ -66,10 +103,10 @@ fn sphere_positions(f: usize) -> Vec<Vec3> {
     let mut p = vec![point(0.0, 0.0)];
     for s in 1..STACKS {
         let theta = std::f32::consts::PI * s as f32 / STACKS as f32;
-        for j in 0..SLICES {
+        for j in 0..slices {
             p.push(point(
                 theta,
-                std::f32::consts::TAU * j as f32 / SLICES as f32,
+                std::f32::consts::TAU * j as f32 / slices as f32,
             ));
         }
     }
@@ -77,45 +114,99 @@ fn sphere_positions(f: usize) -> Vec<Vec3> {
     p
 }
 
+/// The sequence's files, each format written the first time it is asked for.
 struct Fixture {
-    _dir: tempfile::TempDir,
-    obj: PathBuf,
-    ply_binary: PathBuf,
-    ply_ascii: PathBuf,
+    dir: tempfile::TempDir,
+    frames: usize,
+    obj: OnceCell<PathBuf>,
+    ply_binary: OnceCell<PathBuf>,
+    ply_ascii: OnceCell<PathBuf>,
+    alembic: OnceCell<PathBuf>,
 }
 
-fn write_fixture() -> Fixture {
-    let dir = tempfile::tempdir().expect("temporary folder");
-    let sub = |name: &str| {
-        let p = dir.path().join(name);
-        std::fs::create_dir(&p).expect("sub-folder");
-        p
-    };
-    let (obj, ply_binary, ply_ascii) = (sub("obj"), sub("ply_le"), sub("ply_ascii"));
-    let triangles = sphere_triangles();
-    for f in 0..FRAMES {
-        let positions = sphere_positions(f);
-        let name = format!("frame_{f:04}");
-        write_obj(&obj.join(format!("{name}.obj")), &positions, &triangles).expect("obj");
-        let binary = ply_binary.join(format!("{name}.ply"));
-        write_ply(
-            &binary,
-            &positions,
-            &triangles,
-            PlyEncoding::BinaryLittleEndian,
-        )
-        .expect("ply");
-        let ascii = ply_ascii.join(format!("{name}.ply"));
-        write_ply(&ascii, &positions, &triangles, PlyEncoding::Ascii).expect("ply");
+impl Fixture {
+    fn new(frames: usize) -> Self {
+        Self {
+            dir: tempfile::tempdir().expect("temporary folder"),
+            frames,
+            obj: OnceCell::new(),
+            ply_binary: OnceCell::new(),
+            ply_ascii: OnceCell::new(),
+            alembic: OnceCell::new(),
+        }
     }
-    Fixture {
-        _dir: dir,
-        obj,
-        ply_binary,
-        ply_ascii,
+
+    /// Triangles in the whole sequence.
+    fn triangle_total(&self) -> usize {
+        (0..self.frames)
+            .map(|f| 2 * slices_at(f) as usize * (STACKS as usize - 1))
+            .sum()
+    }
+
+    /// A folder with frame `f` written by `write` as `frame_NNNN.<extension>`.
+    fn folder(
+        &self,
+        name: &str,
+        extension: &str,
+        write: impl Fn(&Path, &[Vec3], &[[u32; 3]]),
+    ) -> PathBuf {
+        let folder = self.dir.path().join(name);
+        std::fs::create_dir(&folder).expect("sub-folder");
+        for f in 0..self.frames {
+            let slices = slices_at(f);
+            let file = folder.join(format!("frame_{f:04}.{extension}"));
+            write(&file, &sphere_positions(f, slices), &sphere_triangles(slices));
+        }
+        folder
+    }
+
+    fn obj(&self) -> &Path {
+        self.obj.get_or_init(|| {
+            self.folder("obj", "obj", |file, p, t| {
+                write_obj(file, p, t).expect("write obj");
+            })
+        })
+    }
+
+    fn ply_folder(&self, name: &str, encoding: PlyEncoding) -> PathBuf {
+        self.folder(name, "ply", |file, p, t| {
+            write_ply(file, p, t, encoding).expect("write ply");
+        })
+    }
+
+    fn ply_binary(&self) -> &Path {
+        self.ply_binary
+            .get_or_init(|| self.ply_folder("ply_binary", PlyEncoding::BinaryLittleEndian))
+    }
+
+    fn ply_ascii(&self) -> &Path {
+        self.ply_ascii
+            .get_or_init(|| self.ply_folder("ply_ascii", PlyEncoding::Ascii))
+    }
+
+    /// One archive at 30 fps; equal connectivity is stored once, as Alembic does.
+    fn alembic(&self) -> &Path {
+        self.alembic.get_or_init(|| {
+            let samples: Vec<ogawa_writer::Sample> = (0..self.frames)
+                .map(|f| {
+                    let slices = slices_at(f);
+                    let p: Vec<[f32; 3]> = sphere_positions(f, slices)
+                        .iter()
+                        .map(|v| v.to_array())
+                        .collect();
+                    ogawa_writer::Sample::from_triangles(&p, &sphere_triangles(slices))
+                })
+                .collect();
+            let path = self.dir.path().join("sequence.abc");
+            let bytes = ogawa_writer::mesh_archive_at(&samples, None, true, FPS);
+            std::fs::write(&path, bytes).expect("write the archive");
+            path
+        })
     }
 }
 
+/// Decodes every frame, dropping each as a pipeline would once it is used;
+/// returns the triangles seen.
 fn drain(mut source: impl FrameSource) -> usize {
     let mut triangles = 0;
     while let Some(frame) = source.next_frame() {
@@ -124,41 +215,54 @@ fn drain(mut source: impl FrameSource) -> usize {
     triangles
 }
 
-fn obj_files(dir: &Path) -> Vec<PathBuf> {
-    ObjSequence::open(dir, 30.0)
-        .expect("sequence")
-        .files()
-        .to_vec()
+fn alembic(path: &Path) -> AlembicSource {
+    AlembicSource::open(path, None).expect("open the archive")
 }
 
 fn decode(c: &mut Criterion) {
-    let fixture = write_fixture();
-    let expected = FRAMES * sphere_triangles().len();
+    let fixture = Fixture::new(frame_count());
+    let expected = fixture.triangle_total();
     let mut group = c.benchmark_group("decode_65k_triangles");
-    group.throughput(Throughput::Elements(FRAMES as u64));
+    group.throughput(Throughput::Elements(fixture.frames as u64));
+    // Each iteration is a whole sequence (seconds): the fewest samples, one
+    // iteration each, keep a run short.
     group.sample_size(10);
+    group.sampling_mode(SamplingMode::Flat);
 
     group.bench_function("obj_sequence", |b| {
+        let dir = fixture.obj();
         b.iter(|| {
-            let n = drain(ObjSequence::open(&fixture.obj, 30.0).expect("open"));
+            let n = drain(ObjSequence::open(dir, FPS).expect("open"));
             assert_eq!(n, expected);
         });
     });
     group.bench_function("ply_binary_le_sequence", |b| {
+        let dir = fixture.ply_binary();
         b.iter(|| {
-            let n = drain(PlySequence::open(&fixture.ply_binary, 30.0).expect("open"));
+            let n = drain(PlySequence::open(dir, FPS).expect("open"));
             assert_eq!(n, expected);
         });
     });
     group.bench_function("ply_ascii_sequence", |b| {
+        let dir = fixture.ply_ascii();
         b.iter(|| {
-            let n = drain(PlySequence::open(&fixture.ply_ascii, 30.0).expect("open"));
+            let n = drain(PlySequence::open(dir, FPS).expect("open"));
+            assert_eq!(n, expected);
+        });
+    });
+    group.bench_function("alembic_archive", |b| {
+        let path = fixture.alembic();
+        b.iter(|| {
+            let n = drain(alembic(path));
             assert_eq!(n, expected);
         });
     });
 
-    let files = obj_files(&fixture.obj);
     group.bench_function("tobj_load_obj", |b| {
+        let files = ObjSequence::open(fixture.obj(), FPS)
+            .expect("sequence")
+            .files()
+            .to_vec();
         b.iter(|| {
             let mut n = 0;
             for file in &files {
@@ -172,16 +276,15 @@ fn decode(c: &mut Criterion) {
             assert_eq!(n, expected);
         });
     });
-
-    let ply_files = PlySequence::open(&fixture.ply_binary, 30.0)
-        .expect("sequence")
-        .files()
-        .to_vec();
     group.bench_function("ply_rs_bw_read_ply", |b| {
+        let files = PlySequence::open(fixture.ply_binary(), FPS)
+            .expect("sequence")
+            .files()
+            .to_vec();
         let parser = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new();
         b.iter(|| {
             let mut n = 0;
-            for file in &ply_files {
+            for file in &files {
                 let mut f = std::io::BufReader::new(std::fs::File::open(file).expect("file"));
                 let ply = parser.read_ply(&mut f).expect("ply-rs-bw reads the file");
                 n += ply.payload.get("face").map_or(0, Vec::len);
@@ -190,10 +293,56 @@ fn decode(c: &mut Criterion) {
         });
     });
 
-    // ALEMBIC: add the Alembic source here, decoding the same 30 frames
-    // (written as one `.abc` archive) through its `FrameSource`.
+    group.bench_function("copy_decoded_frames", |b| {
+        let mut frames = Vec::with_capacity(fixture.frames);
+        let mut source = alembic(fixture.alembic());
+        while let Some(frame) = source.next_frame() {
+            frames.push(frame.expect("frame decodes"));
+        }
+        b.iter(|| {
+            let n: usize = frames
+                .iter()
+                .map(|f| black_box(f.clone()).triangles.len())
+                .sum();
+            assert_eq!(n, expected);
+        });
+    });
 
+    if let Some(path) = std::env::var_os("VOLTRACK_ALEMBIC_BENCH").map(PathBuf::from) {
+        external_alembic(&mut group, &path);
+    }
     group.finish();
+}
+
+/// Times a real archive, at its own frame count.
+fn external_alembic(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    path: &Path,
+) {
+    if !path.is_file() {
+        eprintln!(
+            "decode: alembic_external skipped, {} does not exist",
+            path.display()
+        );
+        return;
+    }
+    let mut first: Option<MeshFrame> = None;
+    let mut frames = 0u64;
+    let mut source = alembic(path);
+    while let Some(frame) = source.next_frame() {
+        let frame = frame.expect("frame decodes");
+        frames += 1;
+        first.get_or_insert(frame);
+    }
+    eprintln!(
+        "decode: alembic_external is {frames} frames of ~{} triangles from {}",
+        first.as_ref().map_or(0, MeshFrame::triangle_count),
+        path.display()
+    );
+    group.throughput(Throughput::Elements(frames));
+    group.bench_function("alembic_external", |b| {
+        b.iter(|| drain(alembic(path)));
+    });
 }
 
 criterion_group!(benches, decode);

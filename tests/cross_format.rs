@@ -93,11 +93,12 @@ fn samples(frames: &[MeshFrame], offset: Option<&[[f64; 3]]>) -> Vec<ogawa_write
         .iter()
         .enumerate()
         .map(|(i, f)| {
-            let shift = offset.map_or(Vec3::ZERO, |t| {
-                glam::DVec3::from_array(t[i]).as_vec3()
-            });
-            let positions: Vec<[f32; 3]> =
-                f.positions.iter().map(|&p| (p - shift).to_array()).collect();
+            let shift = offset.map_or(Vec3::ZERO, |t| glam::DVec3::from_array(t[i]).as_vec3());
+            let positions: Vec<[f32; 3]> = f
+                .positions
+                .iter()
+                .map(|&p| (p - shift).to_array())
+                .collect();
             ogawa_writer::Sample::from_triangles(&positions, &f.triangles)
         })
         .collect()
@@ -294,7 +295,10 @@ fn a_gltf_character_tracks_the_same_from_obj_ply_and_alembic() {
     assert!(dt < 1e-12, "Alembic under an Xform: times differ by {dt} s");
     // Positions round twice (into the Xform's space, back to world); tracking
     // keeps that at the scale of an f32 ulp of the coordinates.
-    assert!(dp < 1e-5, "Alembic under an Xform: positions differ by {dp}");
+    assert!(
+        dp < 1e-5,
+        "Alembic under an Xform: positions differ by {dp}"
+    );
 }
 
 #[test]

@@ -155,7 +155,11 @@ impl Fixture {
         for f in 0..self.frames {
             let slices = slices_at(f);
             let file = folder.join(format!("frame_{f:04}.{extension}"));
-            write(&file, &sphere_positions(f, slices), &sphere_triangles(slices));
+            write(
+                &file,
+                &sphere_positions(f, slices),
+                &sphere_triangles(slices),
+            );
         }
         folder
     }

@@ -226,16 +226,11 @@ fn topology_changes(frames: &[MeshFrame]) -> Vec<usize> {
 fn a_gltf_character_tracks_the_same_from_obj_ply_and_alembic() {
     let dir = tempfile::tempdir().unwrap();
     let gltf = character_path();
-    let source = GltfSource::open(&gltf, FPS, Some(GLTF_FRAMES)).unwrap();
-    let calibration;
-    let frames = {
-        let mut source = source;
-        let frames: Vec<MeshFrame> = std::iter::from_fn(|| source.next_frame())
-            .map(Result::unwrap)
-            .collect();
-        calibration = character_calibration(&source, &frames[0]);
-        frames
-    };
+    let mut source = GltfSource::open(&gltf, FPS, Some(GLTF_FRAMES)).unwrap();
+    let frames: Vec<MeshFrame> = std::iter::from_fn(|| source.next_frame())
+        .map(Result::unwrap)
+        .collect();
+    let calibration = character_calibration(&source, &frames[0]);
     assert_eq!(frames.len(), GLTF_FRAMES);
     assert!(
         calibration.joints.len() >= 5,

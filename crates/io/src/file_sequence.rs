@@ -1,7 +1,9 @@
 //! What every one-file-per-frame format shares: listing, timing, topology keys.
 
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
+use crossbeam_channel::{Receiver, Sender, bounded, unbounded};
 use glam::Vec3;
 use voltrack_core::MeshFrame;
 
@@ -11,16 +13,62 @@ use crate::{FrameSource, IoError, TopologyTracker, validate_frame};
 /// Reads one file's vertices (in file order) and triangles.
 pub(crate) type ReadMesh = fn(&Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), IoError>;
 
+type Parsed = Result<(Vec<Vec3>, Vec<[u32; 3]>), IoError>;
+type Job = (PathBuf, ReadMesh, Sender<Parsed>);
+
+/// Parses the next few files on worker threads while the current one is used:
+/// text formats cost far more to parse than to track, and files parse
+/// independently. Frames still come out in order, and topology keys and checks
+/// stay sequential.
+struct ReadAhead {
+    jobs: Sender<Job>,
+    in_flight: VecDeque<Receiver<Parsed>>,
+    depth: usize,
+}
+
+impl ReadAhead {
+    fn new() -> Self {
+        let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+        let (jobs, queue) = unbounded::<Job>();
+        for i in 0..workers {
+            let queue = queue.clone();
+            // Workers end when the sequence (and with it `jobs`) is dropped.
+            let _ = std::thread::Builder::new()
+                .name(format!("voltrack-parse-{i}"))
+                .spawn(move || {
+                    while let Ok((path, read, reply)) = queue.recv() {
+                        let _ = reply.send(read(&path));
+                    }
+                });
+        }
+        Self {
+            jobs,
+            in_flight: VecDeque::new(),
+            depth: workers + 1,
+        }
+    }
+}
+
+impl std::fmt::Debug for ReadAhead {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReadAhead")
+            .field("in_flight", &self.in_flight.len())
+            .finish()
+    }
+}
+
 /// A folder or glob of mesh files, one frame each, in natural order.
 #[derive(Debug)]
 pub(crate) struct FileSequence {
     files: Vec<PathBuf>,
     next: usize,
+    issued: usize,
     fps: f64,
     topology: TopologyTracker,
     failed: bool,
     format: &'static str,
     read: ReadMesh,
+    read_ahead: Option<ReadAhead>,
 }
 
 impl FileSequence {
@@ -41,11 +89,13 @@ impl FileSequence {
         Ok(Self {
             files: list_frames(input, &[extension])?,
             next: 0,
+            issued: 0,
             fps,
             topology: TopologyTracker::default(),
             failed: false,
             format,
             read,
+            read_ahead: None,
         })
     }
 
@@ -53,9 +103,33 @@ impl FileSequence {
         &self.files
     }
 
+    /// The parsed geometry of frame `index` (the next in order), parsing a few
+    /// files ahead on the worker threads.
+    fn parse(&mut self, index: usize) -> Parsed {
+        let ahead = self.read_ahead.get_or_insert_with(ReadAhead::new);
+        while self.issued < self.files.len() && self.issued < index + ahead.depth {
+            let (reply, result) = bounded(1);
+            let job = (self.files[self.issued].clone(), self.read, reply);
+            if ahead.jobs.send(job).is_err() {
+                break;
+            }
+            ahead.in_flight.push_back(result);
+            self.issued += 1;
+        }
+        match ahead.in_flight.pop_front().map(|r| r.recv()) {
+            Some(Ok(parsed)) => parsed,
+            // No worker could be started, or one stopped: parse here instead.
+            _ => {
+                self.read_ahead = None;
+                self.issued = index + 1;
+                (self.read)(&self.files[index])
+            }
+        }
+    }
+
     fn read(&mut self, index: usize) -> Result<MeshFrame, IoError> {
+        let (positions, triangles) = self.parse(index)?;
         let path = &self.files[index];
-        let (positions, triangles) = (self.read)(path)?;
         let frame = MeshFrame {
             topology: self.topology.key_for(positions.len(), &triangles),
             positions,

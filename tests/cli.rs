@@ -222,3 +222,26 @@ fn copy_dir(from: &Path, to: &Path) {
         std::fs::copy(&path, to.join(path.file_name().unwrap())).unwrap();
     }
 }
+
+#[test]
+fn tracks_an_alembic_archive_and_asks_for_an_object_when_it_holds_several() {
+    let tmp = tempfile::tempdir().unwrap();
+    let calibration = tmp.path().join("c.ron");
+    std::fs::write(
+        &calibration,
+        r#"(joints: [(name: "c", a: Vertex(0), b: Vertex(3))])"#,
+    )
+    .unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/io/tests/fixtures/alembic");
+    let out = tmp.path().join("out");
+    let result = track(&fixtures.join("constant_topology.abc"), &calibration, &out);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let joints = std::fs::read_to_string(out.join("joints.csv")).unwrap();
+    assert!(joints.lines().count() > 2, "{joints}");
+    let two = track(
+        &fixtures.join("two_animated.abc"),
+        &calibration,
+        &tmp.path().join("o2"),
+    );
+    assert_fails(&two, "choose one of: /a, /b (with --object PATH)");
+}

@@ -77,7 +77,14 @@ pub fn open_input(
         object: object.map(str::to_owned),
         frames,
     };
-    Ok(open_sequence(input, &options)?)
+    let source = open_sequence(input, &options);
+    if object.is_none()
+        && let Err(error @ voltrack::io::IoError::Alembic { .. }) = &source
+        && error.to_string().contains("choose one of")
+    {
+        bail!("{error} (with --object PATH)");
+    }
+    Ok(source?)
 }
 
 /// Prints one line per joint: frames and the largest snap distance of its

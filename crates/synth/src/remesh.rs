@@ -103,6 +103,9 @@ fn plan_grid(lo: Vec3, hi: Vec3, h: f32, max_grid_bytes: u64) -> Result<Grid, Sy
 
 /// Rebuilds the surface of a mesh at voxel edge `voxel` (mesh units).
 ///
+/// `normals` must be built on `welded` triangles (see [`weld`]), which are
+/// `triangles` with coincident vertices merged.
+///
 /// The signed distance is computed only within 1.5 voxels of the surface (the
 /// band where sign changes can occur): the closest point comes from `query`,
 /// the sign from the angle-weighted pseudo-normal there. Surface nets puts one
@@ -111,6 +114,7 @@ fn plan_grid(lo: Vec3, hi: Vec3, h: f32, max_grid_bytes: u64) -> Result<Grid, Sy
 pub fn remesh_at<Q: SurfaceQuery>(
     positions: &[Vec3],
     triangles: &[[u32; 3]],
+    welded: &[[u32; 3]],
     query: &Q,
     normals: &PseudoNormals,
     voxel: f32,
@@ -158,11 +162,10 @@ pub fn remesh_at<Q: SurfaceQuery>(
             }
         }
     }
-    drop(marked);
     for &i in &band_points {
         let p = grid.point(grid.coords(i));
         if let Some(hit) = query.project_point_with_max_dist(p, band) {
-            let n = normals.at(triangles, hit.triangle, hit.barycentric);
+            let n = normals.at(welded, hit.triangle, hit.barycentric);
             let sign = if (p - hit.point).dot(n) < 0.0 {
                 -1.0
             } else {
@@ -172,54 +175,112 @@ pub fn remesh_at<Q: SurfaceQuery>(
         }
     }
 
-    // Crossing edges and the cells around them.
+    // Points beyond the band get a sign too, so every cell has a complete
+    // field and the surface closes even where the band's signs are wrong
+    // (open or self-intersecting sources): those reached from the grid's
+    // border without crossing the band are outside, the rest inside.
+    let far = 2.0 * voxel;
+    let mut stack: Vec<usize> = Vec::new();
+    for z in 0..grid.n.z {
+        for y in 0..grid.n.y {
+            for x in 0..grid.n.x {
+                let p = IVec3::new(x, y, z);
+                if (p.cmpeq(IVec3::ZERO) | p.cmpeq(grid.n - IVec3::ONE)).any() {
+                    let i = grid.index(p);
+                    if sdf[i].is_nan() {
+                        sdf[i] = far;
+                        stack.push(i);
+                    }
+                }
+            }
+        }
+    }
+    while let Some(i) = stack.pop() {
+        let p = grid.coords(i);
+        for e in [
+            IVec3::X,
+            IVec3::Y,
+            IVec3::Z,
+            IVec3::NEG_X,
+            IVec3::NEG_Y,
+            IVec3::NEG_Z,
+        ] {
+            let q = p + e;
+            if q.min_element() < 0 || q.cmpge(grid.n).any() {
+                continue;
+            }
+            let j = grid.index(q);
+            if sdf[j].is_nan() {
+                sdf[j] = far;
+                stack.push(j);
+            }
+        }
+    }
+    for v in &mut sdf {
+        if v.is_nan() {
+            *v = -far;
+        }
+    }
+
+    // Crossing edges and the cells around them. Every crossing has a band
+    // point at one end or the other (two points beyond the band on either
+    // side of the surface would be joined by the fill).
+    let axes = [IVec3::X, IVec3::Y, IVec3::Z];
+    let mut edges: Vec<(usize, usize)> = Vec::new();
+    band_points.sort_unstable();
+    for &i in &band_points {
+        let p = grid.coords(i);
+        for (axis, e) in axes.iter().enumerate() {
+            if p[axis] + 1 < grid.n[axis] {
+                edges.push((i, axis));
+            }
+            // The edge arriving here, unless its start is a band point (then it is listed there).
+            let back = p - *e;
+            if back[axis] >= 0 && !marked[grid.index(back)] {
+                edges.push((grid.index(back), axis));
+            }
+        }
+    }
+    drop(marked);
+    edges.sort_unstable();
     struct Crossing {
         point: usize,
         axis: usize,
         inside_first: bool,
     }
-    let axes = [IVec3::X, IVec3::Y, IVec3::Z];
     let mut crossings = Vec::new();
     let mut cells: HashMap<usize, (Vec3, u32)> = HashMap::new();
-    band_points.sort_unstable();
-    for &i in &band_points {
+    for (i, axis) in edges {
         let s0 = sdf[i];
-        if s0.is_nan() {
+        let p = grid.coords(i);
+        let e = axes[axis];
+        let q = p + e;
+        let s1 = sdf[grid.index(q)];
+        if (s0 < 0.0) == (s1 < 0.0) {
             continue;
         }
-        let p = grid.coords(i);
-        for (axis, e) in axes.iter().enumerate() {
-            let q = p + *e;
-            if q[axis] >= grid.n[axis] {
-                continue;
-            }
-            let s1 = sdf[grid.index(q)];
-            if s1.is_nan() || (s0 < 0.0) == (s1 < 0.0) {
-                continue;
-            }
-            let t = s0 / (s0 - s1);
-            let x = grid.point(p) + e.as_vec3() * (voxel * t);
-            let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
-            let around = quad_cells(p, b, c);
-            // Padding keeps the surface away from the border, but a stray
-            // far-away triangle could still reach it: skip such edges.
-            if around
-                .iter()
-                .any(|cell| cell.min_element() < 0 || (*cell + IVec3::ONE).cmpge(grid.n).any())
-            {
-                continue;
-            }
-            for cell in around {
-                let entry = cells.entry(grid.index(cell)).or_insert((Vec3::ZERO, 0));
-                entry.0 += x;
-                entry.1 += 1;
-            }
-            crossings.push(Crossing {
-                point: i,
-                axis,
-                inside_first: s0 < 0.0,
-            });
+        let t = s0 / (s0 - s1);
+        let x = grid.point(p) + e.as_vec3() * (voxel * t);
+        let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
+        let around = quad_cells(p, b, c);
+        // Padding keeps the surface away from the border, but a stray
+        // far-away triangle could still reach it: skip such edges.
+        if around
+            .iter()
+            .any(|cell| cell.min_element() < 0 || (*cell + IVec3::ONE).cmpge(grid.n).any())
+        {
+            continue;
         }
+        for cell in around {
+            let entry = cells.entry(grid.index(cell)).or_insert((Vec3::ZERO, 0));
+            entry.0 += x;
+            entry.1 += 1;
+        }
+        crossings.push(Crossing {
+            point: i,
+            axis,
+            inside_first: s0 < 0.0,
+        });
     }
 
     let mut cell_ids: Vec<usize> = cells.keys().copied().collect();
@@ -342,6 +403,27 @@ fn quad_cells(p: IVec3, b: usize, c: usize) -> [IVec3; 4] {
     [p - eb - ec, p - ec, p, p - eb]
 }
 
+/// `triangles` with vertices at identical positions merged (to the first of
+/// them). Files split vertices along texture seams; unmerged, a seam looks
+/// like an open border and its pseudo-normals give wrong signs.
+#[must_use]
+pub fn weld(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut first: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let canonical: Vec<u32> = positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            // +0.0 and -0.0 are the same place.
+            let key = (*p + Vec3::ZERO).to_array().map(f32::to_bits);
+            *first.entry(key).or_insert(i as u32)
+        })
+        .collect();
+    triangles
+        .iter()
+        .map(|t| t.map(|v| canonical[v as usize]))
+        .collect()
+}
+
 /// Total area of a mesh.
 #[must_use]
 pub fn surface_area(positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
@@ -374,13 +456,22 @@ pub fn remesh_to_target<Q: BuildIndex>(
         what: "the posed source mesh".into(),
         source,
     })?;
-    let normals = PseudoNormals::new(positions, triangles);
+    let welded = weld(positions, triangles);
+    let normals = PseudoNormals::new(positions, &welded);
     // About 1.5 crossing edges per h² of surface, two triangles each.
     let area = surface_area(positions, triangles);
     let mut h = start_voxel.unwrap_or_else(|| (3.0 * area / triangle_target as f32).sqrt());
     let mut best: Option<Remeshed> = None;
     for _ in 0..8 {
-        let mesh = remesh_at(positions, triangles, &query, &normals, h, max_grid_bytes)?;
+        let mesh = remesh_at(
+            positions,
+            triangles,
+            &welded,
+            &query,
+            &normals,
+            h,
+            max_grid_bytes,
+        )?;
         let count = mesh.triangles.len();
         let error = |n: usize| (n as f64 - triangle_target as f64).abs() / triangle_target as f64;
         let done = error(count) <= 0.03;

@@ -7,7 +7,7 @@ use voltrack_io::gltf::Character;
 use voltrack_io::{AnchorSpec, Calibration, FrameSource, ObjSequence, read_obj};
 use voltrack_spatial::{BruteForceIndex, SurfaceQuery};
 use voltrack_synth::pseudo_normals::PseudoNormals;
-use voltrack_synth::remesh::remesh_at;
+use voltrack_synth::remesh::{remesh_at, weld};
 use voltrack_synth::{Segmenting, SynthError, SynthOptions, synthesize};
 
 fn fixture(name: &str) -> PathBuf {
@@ -75,6 +75,16 @@ fn remeshed_segments_lie_on_the_source_and_change_topology() {
             "frame {f}: a vertex is {worst} m off the source surface"
         );
         if summary.segment_starts.contains(&f) {
+            // Closed like a capture's hull: no edge borders a single triangle.
+            let mut uses = std::collections::HashMap::new();
+            for t in &frame.triangles {
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    *uses.entry((a.min(b), a.max(b))).or_insert(0u32) += 1;
+                }
+            }
+            let open = uses.values().filter(|&&n| n % 2 == 1).count();
+            assert_eq!(open, 0, "frame {f}: {open} edges border one triangle");
             // No new vertex sits on a source vertex.
             let closest = frame
                 .positions
@@ -330,6 +340,60 @@ fn oversized_grids_and_unknown_joints_are_refused() {
     );
 }
 
+/// Checks a rebuilt mesh is closed (each directed edge once, its reverse once)
+/// and encloses `volume` (so it faces outward).
+fn assert_closed_outward(m: &voltrack_synth::remesh::Remeshed, volume: f32) {
+    let mut edges = std::collections::HashMap::new();
+    for tri in &m.triangles {
+        for k in 0..3 {
+            *edges.entry((tri[k], tri[(k + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    assert!(
+        edges
+            .iter()
+            .all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1))
+    );
+    let v: f32 = m
+        .triangles
+        .iter()
+        .map(|tri| {
+            let [a, b, c] = tri.map(|i| m.positions[i as usize]);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    assert!((v - volume).abs() < 0.05 * volume, "{v}");
+}
+
+#[test]
+fn a_cube_split_along_seams_is_welded_and_rebuilt_closed() {
+    // Each face has its own four vertices, as texture seams leave them.
+    let corner = |i: u32| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32);
+    let faces = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut p = Vec::new();
+    let mut t = Vec::new();
+    for f in faces {
+        let base = p.len() as u32;
+        p.extend(f.map(corner));
+        t.push([base, base + 1, base + 2]);
+        t.push([base, base + 2, base + 3]);
+    }
+    let welded = weld(&p, &t);
+    let distinct: std::collections::HashSet<u32> = welded.iter().flatten().copied().collect();
+    assert_eq!(distinct.len(), 8);
+    let q = BruteForceIndex::new(&p, &t).unwrap();
+    let n = PseudoNormals::new(&p, &welded);
+    let m = remesh_at(&p, &t, &welded, &q, &n, 0.1, 1 << 30).unwrap();
+    assert_closed_outward(&m, 1.0);
+}
+
 #[test]
 fn surface_nets_of_a_cube_is_closed_and_outward() {
     // A unit cube, 12 triangles, counter-clockwise from outside.
@@ -352,7 +416,7 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
     ];
     let q = BruteForceIndex::new(&p, &t).unwrap();
     let n = PseudoNormals::new(&p, &t);
-    let m = remesh_at(&p, &t, &q, &n, 0.1, 1 << 30).unwrap();
+    let m = remesh_at(&p, &t, &t, &q, &n, 0.1, 1 << 30).unwrap();
     // Closed: every edge used exactly twice, once each way.
     let mut edges = std::collections::HashMap::new();
     for tri in &m.triangles {

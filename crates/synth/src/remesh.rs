@@ -108,7 +108,9 @@ fn plan_grid(lo: Vec3, hi: Vec3, h: f32, max_grid_bytes: u64) -> Result<Grid, Sy
 ///
 /// The signed distance is computed only within 1.5 voxels of the surface (the
 /// band where sign changes can occur): the closest point comes from `query`,
-/// the sign from the angle-weighted pseudo-normal there. Surface nets puts one
+/// the sign from the angle-weighted pseudo-normal there. Points beyond the
+/// band are outside if a flood fill from the grid's border reaches them, else
+/// inside, so every cell sees a complete field and the result is closed. Surface nets puts one
 /// vertex in each cell the surface crosses and one quad across each crossing
 /// edge; each vertex is then moved to its closest source point.
 pub fn remesh_at<Q: SurfaceQuery>(

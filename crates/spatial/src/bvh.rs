@@ -6,16 +6,18 @@
 
 use std::fmt;
 
-use glam::{Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::leaf_collapser::collapse;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::ploc::PlocBuilder;
 
+use crate::exact::closest_point_f64;
 use crate::ray::{intersect_a, ray_is_valid};
-use crate::triangle::closest_point_a;
+use crate::triangle::closest_point_within;
 use crate::validate::{validate_mesh, validate_positions};
 use crate::{RayHit, SpatialError, SurfaceHit, SurfaceQuery};
 
@@ -88,7 +90,8 @@ pub struct TriangleBvh {
     depth: usize,
     // Build scratch, kept so a rebuild reuses its allocations.
     boxes: Vec<Aabb>,
-    node_depths: Vec<u32>,
+    spare_nodes: Vec<Bvh2Node>,
+    order_stack: Vec<(u32, u32)>,
     ploc: PlocBuilder,
     reinsertion: ReinsertionOptimizer,
 }
@@ -127,7 +130,8 @@ impl TriangleBvh {
             slot_corners: Vec::new(),
             depth: 0,
             boxes: Vec::new(),
-            node_depths: Vec::new(),
+            spare_nodes: Vec::new(),
+            order_stack: Vec::new(),
             ploc: PlocBuilder::new(),
             reinsertion: ReinsertionOptimizer::default(),
         }
@@ -189,12 +193,9 @@ impl TriangleBvh {
                 * params.post_collapse_reinsertion_batch_ratio_multiplier,
             None,
         );
-        // Parents before children: refit becomes one reverse sweep, and a
-        // depth-first walk reads the array roughly front to back.
-        self.bvh.reorder_in_stack_traversal_order();
-        self.depth = self.compute_depth();
-        // obvhs sizes its ray-traversal stack from this; an on-stack stack
-        // silently drops entries when overflowed.
+        self.depth = self.reorder_depth_first();
+        // obvhs sizes the stacks of its own traversals from this, and its
+        // on-stack ones silently drop entries when overflowed.
         self.bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(self.depth + 1);
 
         self.slot_triangles.extend(
@@ -229,10 +230,6 @@ impl TriangleBvh {
         validate_positions(positions)?;
         if self.bvh.nodes.is_empty() {
             return Ok(());
-        }
-        if !self.bvh.children_are_ordered_after_parents {
-            // Kept by every path that builds the tree; restore it if not.
-            self.bvh.reorder_in_stack_traversal_order();
         }
         // Children sit after their parents, so a reverse sweep sees every child
         // before its parent. A leaf's box is the union over all its triangles.
@@ -395,21 +392,47 @@ impl TriangleBvh {
         })
     }
 
-    fn compute_depth(&mut self) -> usize {
-        let nodes = &self.bvh.nodes;
-        self.node_depths.clear();
-        self.node_depths.resize(nodes.len(), 0);
+    /// Lays the nodes out in depth-first order and returns the tree depth.
+    ///
+    /// Parents then precede children, so refit is one reverse sweep, and a
+    /// depth-first walk reads the array roughly front to back. obvhs's
+    /// `reorder_in_stack_traversal_order` does the same but allocates fresh
+    /// arrays each time; this swaps between two kept ones.
+    fn reorder_depth_first(&mut self) -> usize {
+        let old = &self.bvh.nodes;
+        let new = &mut self.spare_nodes;
+        let stack = &mut self.order_stack;
+        new.clear();
+        stack.clear();
+        let Some(&root) = old.first() else {
+            return 0;
+        };
+        new.push(root);
         let mut deepest = 0;
-        // Parents come before children (reorder_in_stack_traversal_order).
-        for (node_id, node) in nodes.iter().enumerate() {
-            let depth = self.node_depths[node_id];
-            deepest = deepest.max(depth);
-            if !node.is_leaf() {
-                let first = node.first_index as usize;
-                self.node_depths[first] = depth + 1;
-                self.node_depths[first + 1] = depth + 1;
+        if !root.is_leaf() {
+            stack.push((0, 0));
+        }
+        // Each entry is an inner node already copied to `new` (its
+        // first_index still pointing into `old`) and its depth.
+        while let Some((parent, depth)) = stack.pop() {
+            let old_first = new[parent as usize].first_index as usize;
+            // Node counts fit u32: obvhs indexes nodes with u32.
+            let new_first = new.len() as u32;
+            new[parent as usize].first_index = new_first;
+            new.push(old[old_first]);
+            new.push(old[old_first + 1]);
+            deepest = deepest.max(depth + 1);
+            for child in [new_first + 1, new_first] {
+                if !new[child as usize].is_leaf() {
+                    stack.push((child, depth + 1));
+                }
             }
         }
+        std::mem::swap(&mut self.bvh.nodes, &mut self.spare_nodes);
+        // Node ids changed: obvhs's optional caches are stale.
+        self.bvh.parents.clear();
+        self.bvh.primitives_to_nodes.clear();
+        self.bvh.children_are_ordered_after_parents = true;
         deepest as usize
     }
 
@@ -418,24 +441,84 @@ impl TriangleBvh {
     fn closest<S: NodeStack>(&self, stack: &mut S, p: Vec3A, max_dist: f32) -> Option<SurfaceHit> {
         let nodes = &self.bvh.nodes;
         let root = nodes.first()?;
+        let pd = DVec3::from(Vec3::from(p));
+        let exact = |slot: usize| {
+            let [a, b, c] = self.slot_corners[slot].map(|v| DVec3::from(Vec3::from(v)));
+            let (q, w) = closest_point_f64(pd, a, b, c);
+            (pd.distance_squared(q), q, w)
+        };
         let mut best_d2 = max_dist * max_dist;
-        let mut best: Option<(Vec3A, Vec3A, usize)> = None;
+        let mut best: Option<usize> = None;
+        // f64 distance of `best`, computed only when a near tie needs it.
+        let mut best_exact: Option<f64> = None;
+        // An f32 closest point is off by a few ulps of the coordinates, which
+        // is large next to a small distance: triangles and nodes within that
+        // slack of the best stay in play, and near ties are settled in f64.
+        let extent = root
+            .aabb()
+            .max
+            .abs()
+            .max(root.aabb().min.abs())
+            .max_element();
+        let slack = TIE_ULPS * f32::EPSILON * (p.abs().max_element() + extent);
+        let widen = |d2: f32| {
+            let d = d2.sqrt() + slack;
+            d * d
+        };
+        let narrow = |d2: f32| {
+            let d = (d2.sqrt() - slack).max(0.0);
+            d * d
+        };
+        let mut reach_d2 = widen(best_d2);
 
         let mut node = root;
         let mut node_d2 = box_distance_squared(root.aabb(), p);
         loop {
-            if node_d2 <= best_d2 {
+            if node_d2 <= reach_d2 {
                 if node.is_leaf() {
                     let first = node.first_index as usize;
                     let slots = first..first + node.prim_count as usize;
                     for (offset, &[a, b, c]) in self.slot_corners[slots].iter().enumerate() {
-                        let (q, w) = closest_point_a(p, a, b, c);
+                        // The triangle's box bounds its distance from below and
+                        // costs a fraction of the exact test; most fail it. (A
+                        // lone triangle's box is the leaf's, already passed.)
+                        if node.prim_count > 1 {
+                            let lo = a.min(b).min(c);
+                            let hi = a.max(b).max(c);
+                            let gap = (lo - p).max(p - hi).max(Vec3A::ZERO);
+                            if gap.length_squared() > reach_d2 {
+                                continue;
+                            }
+                        }
+                        // Then its plane, which rejects about half of the rest.
+                        let Some((q, _)) = closest_point_within(p, a, b, c, reach_d2) else {
+                            continue;
+                        };
                         let d2 = p.distance_squared(q);
-                        // `<=` only before the first hit: a surface at exactly
-                        // max_dist is found, later ties keep the first triangle.
-                        if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
+                        let slot = first + offset;
+                        let take = match best {
+                            // `<=` before the first hit: a surface at exactly
+                            // max_dist is found.
+                            None => d2 <= best_d2,
+                            Some(_) if d2 < narrow(best_d2) => {
+                                best_exact = None;
+                                true
+                            }
+                            Some(current) if d2 <= reach_d2 => {
+                                let incumbent = *best_exact.get_or_insert_with(|| exact(current).0);
+                                let challenger = exact(slot).0;
+                                let wins = challenger < incumbent;
+                                if wins {
+                                    best_exact = Some(challenger);
+                                }
+                                wins
+                            }
+                            Some(_) => false,
+                        };
+                        if take {
+                            best = Some(slot);
                             best_d2 = d2;
-                            best = Some((q, w, first + offset));
+                            reach_d2 = widen(best_d2);
                         }
                     }
                 } else {
@@ -447,11 +530,11 @@ impl TriangleBvh {
                         std::mem::swap(&mut near_id, &mut far_id);
                         std::mem::swap(&mut near_d2, &mut far_d2);
                     }
-                    if far_d2 <= best_d2 {
+                    if far_d2 <= reach_d2 {
                         // Node ids fit u32: obvhs stores them as u32.
                         stack.push((far_d2, far_id as u32));
                     }
-                    if near_d2 <= best_d2 {
+                    if near_d2 <= reach_d2 {
                         node = &nodes[near_id];
                         node_d2 = near_d2;
                         continue;
@@ -467,14 +550,22 @@ impl TriangleBvh {
             }
         }
 
-        best.map(|(q, w, slot)| SurfaceHit {
-            point: q.into(),
-            triangle: self.bvh.primitive_indices[slot],
-            barycentric: w.into(),
-            distance: best_d2.sqrt(),
+        // The winner is recomputed in f64 (see `exact.rs`).
+        best.map(|slot| {
+            let (d2, q, w) = exact(slot);
+            SurfaceHit {
+                point: q.as_vec3(),
+                triangle: self.bvh.primitive_indices[slot],
+                barycentric: w.as_vec3(),
+                distance: d2.sqrt() as f32,
+            }
         })
     }
 }
+
+/// Distances within this many f32 ulps of the coordinates' magnitude count as
+/// tied in the f32 walk and are compared in f64.
+const TIE_ULPS: f32 = 16.0;
 
 impl SurfaceQuery for TriangleBvh {
     fn project_point_with_max_dist(&self, point: Vec3, max_dist: f32) -> Option<SurfaceHit> {
@@ -504,7 +595,8 @@ impl Clone for TriangleBvh {
             slot_corners: self.slot_corners.clone(),
             depth: self.depth,
             boxes: Vec::new(),
-            node_depths: Vec::new(),
+            spare_nodes: Vec::new(),
+            order_stack: Vec::new(),
             ploc: PlocBuilder::new(),
             reinsertion: ReinsertionOptimizer::default(),
         }

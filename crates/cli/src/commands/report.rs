@@ -22,13 +22,12 @@ use super::track::MethodArg;
 use crate::progress::BarReporter;
 
 /// Triangles per rebuilt mesh when `--triangles` is not given: the size of a real capture's meshes.
-/// Measured on 2 cores in release, the full matrix at this size (2,106 rebuilds, 4,860 tracked
-/// frames) took 8.4 minutes, within the ~20 minutes the report may take, so no smaller mesh is
-/// needed.
+/// The full matrix at this size (2,106 rebuilds, 4,860 tracked frames) fits in the ~20 minutes
+/// the report may take on 2 cores in release (the run prints how long it took), so no smaller
+/// mesh is needed.
 pub const DEFAULT_TRIANGLES: usize = 65_000;
 /// Why [`DEFAULT_TRIANGLES`] is the default, printed in the report header.
-const DEFAULT_TRIANGLES_REASON: &str =
-    "the default: capture-sized; the full matrix took 8.4 min on 2 cores in release";
+const DEFAULT_TRIANGLES_REASON: &str = "the default: capture-sized";
 /// Frames per case with `--quick`.
 pub const QUICK_FRAMES: usize = 8;
 /// Triangles per rebuilt mesh with `--quick`.
@@ -304,6 +303,10 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         .with_context(|| format!("writing the report into {}", args.out.display()))?;
     println!("{header}");
     print!("{}", format_report(&report));
+    println!(
+        "the report took {:.1} min",
+        runner.started.elapsed().as_secs_f64() / 60.0
+    );
     for path in written {
         eprintln!("wrote {}", path.display());
     }

@@ -417,26 +417,5 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
     let q = BruteForceIndex::new(&p, &t).unwrap();
     let n = PseudoNormals::new(&p, &t);
     let m = remesh_at(&p, &t, &t, &q, &n, 0.1, 1 << 30).unwrap();
-    // Closed: every edge used exactly twice, once each way.
-    let mut edges = std::collections::HashMap::new();
-    for tri in &m.triangles {
-        for k in 0..3 {
-            *edges.entry((tri[k], tri[(k + 1) % 3])).or_insert(0) += 1;
-        }
-    }
-    assert!(
-        edges
-            .iter()
-            .all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1))
-    );
-    // Outward: the signed volume is positive and near the cube's.
-    let volume: f32 = m
-        .triangles
-        .iter()
-        .map(|tri| {
-            let [a, b, c] = tri.map(|i| m.positions[i as usize]);
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum();
-    assert!((volume - 1.0).abs() < 0.05, "{volume}");
+    assert_closed_outward(&m, 1.0);
 }

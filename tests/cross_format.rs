@@ -181,11 +181,11 @@ fn character_calibration(source: &GltfSource, frame0: &MeshFrame) -> Calibration
         let a = nearest(c);
         let b = nearest(2.0 * c - frame0.positions[a as usize]);
         if a != b && !joints.iter().any(|j: &JointCalibration| j.name == name) {
-            joints.push(JointCalibration {
-                name: name.to_owned(),
-                a: AnchorSpec::Vertex(a),
-                b: AnchorSpec::Vertex(b),
-            });
+            joints.push(JointCalibration::new(
+                name,
+                AnchorSpec::Vertex(a),
+                AnchorSpec::Vertex(b),
+            ));
         }
     }
     Calibration {

@@ -28,11 +28,11 @@ fn plane(z: f32, dx: f32, split: bool) -> MeshFrame {
 
 fn calibration(frame1: Vec<JointCalibration>) -> Calibration {
     Calibration {
-        joints: vec![JointCalibration {
-            name: "knee".into(),
-            a: AnchorSpec::Point(1.0, 2.0, 5.0),
-            b: AnchorSpec::Point(-3.0, -1.0, -2.0),
-        }],
+        joints: vec![JointCalibration::new(
+            "knee",
+            AnchorSpec::Point(1.0, 2.0, 5.0),
+            AnchorSpec::Point(-3.0, -1.0, -2.0),
+        )],
         frame1,
     }
 }
@@ -98,11 +98,11 @@ fn new_topology_on_frame_one_uses_the_frame1_entries() {
         plane(1.0, 0.5, true),
         plane(3.0, 1.0, true),
     ];
-    let frame1 = vec![JointCalibration {
-        name: "knee".into(),
-        a: AnchorSpec::Point(2.0, 2.0, 0.0),
-        b: AnchorSpec::Vertex(4),
-    }];
+    let frame1 = vec![JointCalibration::new(
+        "knee",
+        AnchorSpec::Point(2.0, 2.0, 0.0),
+        AnchorSpec::Vertex(4),
+    )];
     let p = points(&track(frames, calibration(frame1)));
     // a: c0 = (1,2,0), c1 = (2,2,1) from frame1; v1 = (1,0,1), p2 = (3,2,2) -> (3,2,3).
     assert!(p[1][0].abs_diff_eq(Vec3::new(2.0, 2.0, 1.0), 1e-6));

@@ -3,8 +3,10 @@
 //! ```ron
 //! (
 //!     joints: [
-//!         (name: "right_elbow", a: Vertex(10234), b: Vertex(20311)),
-//!         (name: "right_wrist", a: Point(0.312, 1.020, 0.051), b: Point(0.335, 0.998, 0.020)),
+//!         (name: "right_shoulder", a: Vertex(5120), b: Vertex(6403)),
+//!         (name: "right_elbow", a: Vertex(10234), b: Vertex(20311), parent: Some("right_shoulder")),
+//!         (name: "right_wrist", a: Point(0.312, 1.020, 0.051), b: Point(0.335, 0.998, 0.020),
+//!          parent: Some("right_elbow"), centre: Some((0.322, 1.009, 0.036))),
 //!     ],
 //!     // optional: used when frame 1's mesh has another topology than frame 0's
 //!     frame1: [
@@ -12,8 +14,14 @@
 //!     ],
 //! )
 //! ```
+//!
+//! `parent` names the calibrated joint one step nearer the body's root (the
+//! segment from parent to joint is a bone); `centre` is the joint centre on
+//! frame 0 when it is known better than the pair's midpoint. Both are
+//! optional. Unknown fields are errors, so a misspelt `parnet:` is not
+//! silently ignored.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use bevy_ecs::prelude::*;
@@ -54,6 +62,7 @@ impl From<Anchor> for AnchorSpec {
 
 /// One joint's pair.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointCalibration {
     /// The joint's name, unique in the file.
     pub name: String,
@@ -61,10 +70,39 @@ pub struct JointCalibration {
     pub a: AnchorSpec,
     /// Point `b`.
     pub b: AnchorSpec,
+    /// The calibrated joint one step nearer the body's root (`left_elbow` has
+    /// `left_shoulder`); `None` for a root. Only read in `joints`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+    /// The joint centre on frame 0, mesh units, when known better than the
+    /// pair's midpoint. Only read in `joints`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre: Option<(f32, f32, f32)>,
+}
+
+impl JointCalibration {
+    /// A pair with no parent and no known centre.
+    #[must_use]
+    pub fn new(name: impl Into<String>, a: AnchorSpec, b: AnchorSpec) -> Self {
+        Self {
+            name: name.into(),
+            a,
+            b,
+            parent: None,
+            centre: None,
+        }
+    }
+
+    /// The known frame-0 centre as a vector.
+    #[must_use]
+    pub fn centre_point(&self) -> Option<Vec3> {
+        self.centre.map(|(x, y, z)| Vec3::new(x, y, z))
+    }
 }
 
 /// The whole calibration file.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Calibration {
     /// Frame-0 pairs, one per joint.
     pub joints: Vec<JointCalibration>,
@@ -113,6 +151,29 @@ impl Calibration {
                 return Err(format!("joint `{}` is listed twice", joint.name));
             }
         }
+        for joint in &self.joints {
+            if let Some(parent) = &joint.parent {
+                if parent == &joint.name {
+                    return Err(format!("joint `{}` names itself as its parent", joint.name));
+                }
+                if !names.contains(parent.as_str()) {
+                    return Err(format!(
+                        "joint `{}` names parent `{parent}`, which is not in `joints`",
+                        joint.name
+                    ));
+                }
+            }
+            if let Some((x, y, z)) = joint.centre
+                && !(x.is_finite() && y.is_finite() && z.is_finite())
+            {
+                return Err(format!("joint `{}`: `centre` is not finite", joint.name));
+            }
+        }
+        if let Some(name) = self.parent_cycle() {
+            return Err(format!(
+                "the `parent` links of joint `{name}` form a cycle: a joint cannot be its own ancestor"
+            ));
+        }
         let mut frame1_names = HashSet::new();
         for joint in &self.frame1 {
             if !names.contains(joint.name.as_str()) {
@@ -123,6 +184,12 @@ impl Calibration {
             }
             if !frame1_names.insert(joint.name.as_str()) {
                 return Err(format!("`frame1` lists joint `{}` twice", joint.name));
+            }
+            if joint.parent.is_some() || joint.centre.is_some() {
+                return Err(format!(
+                    "`frame1` entry `{}` has `parent` or `centre`: give those in `joints`",
+                    joint.name
+                ));
             }
         }
         for (list, joint) in self
@@ -143,6 +210,47 @@ impl Calibration {
             }
         }
         Ok(())
+    }
+
+    /// The first joint on a `parent` cycle, if the links have one.
+    fn parent_cycle(&self) -> Option<&str> {
+        let parent: HashMap<&str, &str> = self
+            .joints
+            .iter()
+            .filter_map(|j| j.parent.as_deref().map(|p| (j.name.as_str(), p)))
+            .collect();
+        for joint in &self.joints {
+            let mut at = joint.name.as_str();
+            for _ in 0..=self.joints.len() {
+                match parent.get(at) {
+                    Some(&p) => at = p,
+                    None => break,
+                }
+            }
+            if parent.contains_key(at) {
+                return Some(joint.name.as_str());
+            }
+        }
+        None
+    }
+
+    /// Whether any joint names a parent (the skeleton-based pieces need one).
+    #[must_use]
+    pub fn has_parents(&self) -> bool {
+        self.joints.iter().any(|j| j.parent.is_some())
+    }
+
+    /// Index in `joints` of each joint's parent, in file order.
+    #[must_use]
+    pub fn parent_indices(&self) -> Vec<Option<usize>> {
+        self.joints
+            .iter()
+            .map(|j| {
+                j.parent
+                    .as_deref()
+                    .and_then(|p| self.joints.iter().position(|o| o.name == p))
+            })
+            .collect()
     }
 
     /// The pair calibration of each joint, in file order.
@@ -209,8 +317,10 @@ mod tests {
 
     const EXAMPLE: &str = r#"(
         joints: [
-            (name: "right_elbow", a: Vertex(10234), b: Vertex(20311)),
-            (name: "right_wrist", a: Point(0.312, 1.020, 0.051), b: Point(0.335, 0.998, 0.020)),
+            (name: "right_shoulder", a: Vertex(5120), b: Vertex(6403)),
+            (name: "right_elbow", a: Vertex(10234), b: Vertex(20311), parent: Some("right_shoulder")),
+            (name: "right_wrist", a: Point(0.312, 1.020, 0.051), b: Point(0.335, 0.998, 0.020),
+             parent: Some("right_elbow"), centre: Some((0.322, 1.009, 0.036))),
         ],
         // optional: used when frame 1's mesh has another topology than frame 0's
         frame1: [
@@ -221,15 +331,15 @@ mod tests {
     #[test]
     fn parses_the_documented_example() {
         let c = Calibration::parse(EXAMPLE, Path::new("c.ron")).unwrap();
-        assert_eq!(c.joints.len(), 2);
-        assert_eq!(c.joints[0].a, AnchorSpec::Vertex(10234));
+        assert_eq!(c.joints.len(), 3);
+        assert_eq!(c.joints[1].a, AnchorSpec::Vertex(10234));
         let pairs: Vec<_> = c.pairs().collect();
-        assert_eq!(pairs[0].0, "right_elbow");
+        assert_eq!(pairs[1].0, "right_elbow");
         assert_eq!(
-            pairs[0].1.frame1.unwrap()[1],
+            pairs[1].1.frame1.unwrap()[1],
             Anchor::Point(Vec3::new(0.28, 1.08, 0.11))
         );
-        assert!(pairs[1].1.frame1.is_none());
+        assert!(pairs[2].1.frame1.is_none());
     }
 
     #[test]
@@ -247,6 +357,46 @@ mod tests {
         let unknown = r#"(joints: [(name: "k", a: Vertex(1), b: Vertex(2))], frame1: [(name: "x", a: Vertex(1), b: Vertex(2))])"#;
         let e = Calibration::parse(unknown, Path::new("c.ron")).unwrap_err();
         assert!(e.to_string().contains("`x`"), "{e}");
+    }
+
+    #[test]
+    fn reads_parents_and_centres() {
+        let c = Calibration::parse(EXAMPLE, Path::new("c.ron")).unwrap();
+        assert_eq!(c.joints[1].parent.as_deref(), Some("right_shoulder"));
+        assert_eq!(c.joints[0].parent, None);
+        assert_eq!(c.parent_indices(), vec![None, Some(0), Some(1)]);
+        assert_eq!(
+            c.joints[2].centre_point(),
+            Some(Vec3::new(0.322, 1.009, 0.036))
+        );
+        assert!(c.has_parents());
+    }
+
+    #[test]
+    fn misspelt_fields_are_named() {
+        for (text, field) in [
+            (
+                r#"(joints: [(name: "k", a: Vertex(1), b: Vertex(2), parnet: Some("x"))])"#,
+                "parnet",
+            ),
+            (
+                r#"(joints: [(name: "k", a: Vertex(1), b: Vertex(2))], frame_1: [])"#,
+                "frame_1",
+            ),
+        ] {
+            let e = Calibration::parse(text, Path::new("c.ron")).unwrap_err();
+            assert!(e.to_string().contains(field), "{e}");
+        }
+    }
+
+    #[test]
+    fn rejects_unknown_and_cyclic_parents() {
+        let unknown = r#"(joints: [(name: "k", a: Vertex(1), b: Vertex(2), parent: Some("hip"))])"#;
+        let e = Calibration::parse(unknown, Path::new("c.ron")).unwrap_err();
+        assert!(e.to_string().contains("parent `hip`"), "{e}");
+        let cycle = r#"(joints: [(name: "a", a: Vertex(1), b: Vertex(2), parent: Some("b")), (name: "b", a: Vertex(3), b: Vertex(4), parent: Some("a"))])"#;
+        let e = Calibration::parse(cycle, Path::new("c.ron")).unwrap_err();
+        assert!(e.to_string().contains("cycle"), "{e}");
     }
 
     #[test]

@@ -274,13 +274,19 @@ impl DemoLimb {
         let joints = JOINTS
             .iter()
             .zip(along)
-            .map(|(name, s)| {
+            .enumerate()
+            .map(|(k, (name, s))| {
                 let a = self.pose(Self::rest_point(s, 0.5 * PI), t);
                 let b = self.pose(Self::rest_point(s, 1.5 * PI), t);
+                let centre = self.pose(Vec3::new(s, 0.0, 0.0), t);
                 JointCalibration {
-                    name: (*name).to_owned(),
-                    a: AnchorSpec::Vertex(nearest(a)),
-                    b: AnchorSpec::Vertex(nearest(b)),
+                    parent: k.checked_sub(1).map(|p| JOINTS[p].to_owned()),
+                    centre: Some((centre.x, centre.y, centre.z)),
+                    ..JointCalibration::new(
+                        *name,
+                        AnchorSpec::Vertex(nearest(a)),
+                        AnchorSpec::Vertex(nearest(b)),
+                    )
                 }
             })
             .collect();

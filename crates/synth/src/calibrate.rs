@@ -231,16 +231,37 @@ impl<'a> PairSurface<'a> {
     }
 }
 
-/// The calibration file of the pairs (`Vertex(i)` anchors).
+/// The calibration file of the pairs (`Vertex(i)` anchors), with each
+/// joint's given centre and its parent: the nearest ancestor in `centres`
+/// that has a pair (a skin joint between two calibrated ones is skipped).
 #[must_use]
-pub fn to_calibration(pairs: &[FoundPair]) -> Calibration {
+pub fn to_calibration(pairs: &[FoundPair], centres: &[JointCentre]) -> Calibration {
+    let find = |name: &str| centres.iter().find(|c| c.name == name);
+    let calibrated = |name: &str| pairs.iter().any(|p| p.name == name);
     Calibration {
         joints: pairs
             .iter()
-            .map(|p| JointCalibration {
-                name: p.name.clone(),
-                a: AnchorSpec::Vertex(p.a),
-                b: AnchorSpec::Vertex(p.b),
+            .map(|p| {
+                let given = find(&p.name);
+                let mut parent = given.and_then(|c| c.parent.clone());
+                // Bounded walk: a cyclic centres file must not hang.
+                for _ in 0..centres.len() {
+                    match parent.as_deref() {
+                        Some(name) if !calibrated(name) => {
+                            parent = find(name).and_then(|c| c.parent.clone());
+                        }
+                        _ => break,
+                    }
+                }
+                JointCalibration {
+                    parent: parent.filter(|name| calibrated(name)),
+                    centre: given.map(|c| c.position),
+                    ..JointCalibration::new(
+                        p.name.clone(),
+                        AnchorSpec::Vertex(p.a),
+                        AnchorSpec::Vertex(p.b),
+                    )
+                }
             })
             .collect(),
         frame1: Vec::new(),
@@ -293,8 +314,28 @@ mod tests {
         assert!(knee.midpoint_distance < 0.06, "{}", knee.midpoint_distance);
         // The root has no parent and uses its child for the direction.
         assert!(pairs[0].midpoint_distance < 0.06);
-        let cal = to_calibration(&pairs);
+        let cal = to_calibration(&pairs, &centres.joints);
         assert_eq!(cal.joints[1].a, AnchorSpec::Vertex(knee.a));
+        assert_eq!(cal.joints[1].parent.as_deref(), Some("root"));
+        assert_eq!(cal.joints[1].centre, Some((0.0, 1.0, 0.0)));
+        assert_eq!(cal.joints[0].parent, None);
+    }
+
+    #[test]
+    fn parents_skip_joints_without_a_pair() {
+        let centres = JointCentres::parse(
+            r#"(joints: [(name: "hip", position: (0,0,0)), (name: "spine", position: (0,1,0), parent: Some("hip")), (name: "neck", position: (0,2,0), parent: Some("spine"))])"#,
+            Path::new("c.ron"),
+        )
+        .unwrap();
+        let pair = |name: &str| FoundPair {
+            name: name.into(),
+            a: 0,
+            b: 1,
+            midpoint_distance: 0.0,
+        };
+        let cal = to_calibration(&[pair("hip"), pair("neck")], &centres.joints);
+        assert_eq!(cal.joints[1].parent.as_deref(), Some("hip"));
     }
 
     #[test]

@@ -343,7 +343,7 @@ pub fn synthesize(
                 };
                 truth_points.push((calibrated[k], [*la, *lb]));
             }
-            to_calibration(&pairs).save(&out_dir.join("calibration.ron"))?;
+            to_calibration(&pairs, &centres).save(&out_dir.join("calibration.ron"))?;
         }
 
         for (j, p) in joints.iter().enumerate() {

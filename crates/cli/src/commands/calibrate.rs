@@ -26,7 +26,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     let mesh = read_obj(&args.mesh)?;
     let centres = JointCentres::load(&args.joints)?;
     let pairs = find_pairs(&mesh.positions, &mesh.triangles, &centres.joints)?;
-    to_calibration(&pairs).save(&args.out)?;
+    to_calibration(&pairs, &centres.joints).save(&args.out)?;
     println!("wrote {} ({} joints)", args.out.display(), pairs.len());
     for pair in &pairs {
         println!(

@@ -1,7 +1,7 @@
 //! Vertex pairs, their tracked points, and the joint locators they drive.
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use crate::mesh::SurfaceLocation;
 
@@ -42,7 +42,7 @@ impl PairSide {
 /// The Snap stage writes `current` (and `location`, `snap_distance`); the
 /// Project stage updates the finite differences and writes `projected`, the
 /// prediction the next frame snaps from.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackedPoint {
     /// Position on the current frame's surface, c(t).
     pub current: Vec3,
@@ -58,6 +58,26 @@ pub struct TrackedPoint {
     pub snap_distance: f32,
     /// Where `current` lies on the current frame's mesh, once snapped.
     pub location: Option<SurfaceLocation>,
+    /// How sure the tracker is of `current`, 0 (lost) to 1 (certain).
+    pub confidence: f32,
+    /// Whether `current` is below the confidence threshold on this frame.
+    pub flagged: bool,
+}
+
+impl Default for TrackedPoint {
+    fn default() -> Self {
+        Self {
+            current: Vec3::ZERO,
+            previous: Vec3::ZERO,
+            projected: Vec3::ZERO,
+            velocity: Vec3::ZERO,
+            previous_velocity: Vec3::ZERO,
+            snap_distance: 0.0,
+            location: None,
+            confidence: 1.0,
+            flagged: false,
+        }
+    }
 }
 
 impl TrackedPoint {
@@ -121,6 +141,29 @@ pub struct JointLocator {
     pub order: usize,
     /// The current estimate of the joint centre.
     pub position: Vec3,
+    /// How sure the tracker is of `position`, 0 (lost) to 1 (certain).
+    pub confidence: f32,
+    /// Whether `position` is below the confidence threshold on this frame.
+    pub flagged: bool,
+    /// Rotation of the body segment that starts at this joint (from this
+    /// joint towards its child), relative to frame 0, where the method
+    /// tracks segment frames; `None` otherwise.
+    pub rotation: Option<Quat>,
+}
+
+impl JointLocator {
+    /// A joint at the origin, fully confident, without a segment rotation.
+    #[must_use]
+    pub fn new(name: impl Into<String>, order: usize) -> Self {
+        Self {
+            name: name.into(),
+            order,
+            position: Vec3::ZERO,
+            confidence: 1.0,
+            flagged: false,
+            rotation: None,
+        }
+    }
 }
 
 /// Relates a pair to the joint it locates.
@@ -150,6 +193,12 @@ pub struct JointKeyframe {
     pub time_s: f64,
     /// Joint centre.
     pub position: Vec3,
+    /// The tracker's confidence in `position`, 0..1.
+    pub confidence: f32,
+    /// Whether the frame is below the confidence threshold (flagged, never hidden).
+    pub flagged: bool,
+    /// Rotation of the segment that starts at this joint, relative to frame 0, if tracked.
+    pub rotation: Option<Quat>,
 }
 
 /// A joint's trajectory, one keyframe per tracked frame.
@@ -167,6 +216,10 @@ pub struct PairKeyframe {
     pub positions: [Vec3; 2],
     /// Snap distances of points `a` and `b`, in mesh units.
     pub snap_distances: [f32; 2],
+    /// Confidence of points `a` and `b`, 0..1.
+    pub confidences: [f32; 2],
+    /// Whether points `a` and `b` are flagged on this frame.
+    pub flagged: [bool; 2],
 }
 
 /// A pair's trajectory, one keyframe per tracked frame.

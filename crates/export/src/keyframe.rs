@@ -18,6 +18,9 @@ pub fn record_keyframes(
             frame,
             time_s: clock.time_s,
             position: joint.position,
+            confidence: joint.confidence,
+            flagged: joint.flagged,
+            rotation: joint.rotation,
         });
     }
     for (pair, mut keys) in &mut pairs {
@@ -26,6 +29,8 @@ pub fn record_keyframes(
             time_s: clock.time_s,
             positions: [pair.a.current, pair.b.current],
             snap_distances: [pair.a.snap_distance, pair.b.snap_distance],
+            confidences: [pair.a.confidence, pair.b.confidence],
+            flagged: [pair.a.flagged, pair.b.flagged],
         });
     }
 }

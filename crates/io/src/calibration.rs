@@ -285,14 +285,7 @@ impl Calibration {
             .enumerate()
             .map(|(order, (name, calibration))| {
                 let joint = world
-                    .spawn((
-                        JointLocator {
-                            name: name.to_owned(),
-                            order,
-                            position: Vec3::ZERO,
-                        },
-                        Keyframes::default(),
-                    ))
+                    .spawn((JointLocator::new(name, order), Keyframes::default()))
                     .id();
                 world.spawn((
                     PointPair::default(),

@@ -7,21 +7,32 @@ use voltrack_core::{Pipeline, PipelineError, Reporter, TrackPlugin, TrackSetting
 use voltrack_export::{KeyframePlugin, Trajectories};
 use voltrack_io::{Calibration, FrameSource, LoadPlugin};
 use voltrack_spatial::{BvhIndexPlugin, ClosestPointSnapPlugin};
-use voltrack_track::{MidpointCentroidPlugin, PaperProjectionPlugin};
+use voltrack_track::{
+    AnchoredSnapPlugin, MidpointCentroidPlugin, OffsetCentroidPlugin, PaperProjectionPlugin,
+};
 
 /// A tracking method: which plugins fill the Snap, Project and Centroid stages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Method {
-    /// The published method, exactly: closest point to p = c + v + a/2, joint = midpoint.
+    /// The default: points anchored to the surface within a topology
+    /// segment, carried across rebuilds by local registration with
+    /// normal-aware snapping; joint centres from the calibration's offset
+    /// carried in each segment's frame; a confidence per point and joint.
     #[default]
+    Anchored,
+    /// The published method, exactly: closest point to p = c + v + a/2, joint = midpoint.
     Paper,
 }
 
 impl Method {
+    /// Every method, the default first.
+    pub const ALL: [Method; 2] = [Method::Anchored, Method::Paper];
+
     /// The method's name on the command line.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
+            Method::Anchored => "anchored",
             Method::Paper => "paper",
         }
     }
@@ -149,27 +160,37 @@ impl TrackerBuilder {
             pipeline.add_plugin(LoadPlugin::without_prefetch(self.source));
         }
         pipeline.add_plugin(BvhIndexPlugin);
-        match self.method {
-            Method::Paper => {
-                match self.snap {
-                    Some(edit) => edit(&mut pipeline),
-                    None => {
-                        pipeline.add_plugin(ClosestPointSnapPlugin);
-                    }
+        match self.snap {
+            Some(edit) => edit(&mut pipeline),
+            None => match self.method {
+                Method::Anchored => {
+                    pipeline.add_plugin(AnchoredSnapPlugin);
                 }
-                match self.projection {
-                    Some(edit) => edit(&mut pipeline),
-                    None => {
-                        pipeline.add_plugin(PaperProjectionPlugin);
-                    }
+                Method::Paper => {
+                    pipeline.add_plugin(ClosestPointSnapPlugin);
                 }
-                match self.centroid {
-                    Some(edit) => edit(&mut pipeline),
-                    None => {
-                        pipeline.add_plugin(MidpointCentroidPlugin);
-                    }
+            },
+        }
+        match self.projection {
+            Some(edit) => edit(&mut pipeline),
+            None => match self.method {
+                // Anchored points need no prediction: the surface carries them.
+                Method::Anchored => {}
+                Method::Paper => {
+                    pipeline.add_plugin(PaperProjectionPlugin);
                 }
-            }
+            },
+        }
+        match self.centroid {
+            Some(edit) => edit(&mut pipeline),
+            None => match self.method {
+                Method::Anchored => {
+                    pipeline.add_plugin(OffsetCentroidPlugin);
+                }
+                Method::Paper => {
+                    pipeline.add_plugin(MidpointCentroidPlugin);
+                }
+            },
         }
         pipeline.add_plugin(KeyframePlugin);
         for edit in self.extra {

@@ -49,16 +49,17 @@ pub use resources::{SequenceClock, TrackSettings};
 pub use stages::TrackSystems;
 pub use timings::StageTimings;
 pub use tracking::{
-    Anchor, JointKeyframe, JointLocator, JointPairs, Keyframes, PairCalibration, PairKeyframe,
-    PairKeyframes, PairOf, PairSide, PointPair, TrackedPoint,
+    Anchor, CalibratedCentre, JointKeyframe, JointLocator, JointPairs, Keyframes, PairCalibration,
+    PairKeyframe, PairKeyframes, PairOf, PairSide, ParentJoint, PointPair, TrackedPoint,
 };
 
 /// The names most pipelines and stage plugins need.
 pub mod prelude {
     pub use crate::{
-        Anchor, JointKeyframe, JointLocator, JointPairs, Keyframes, Mesh, MeshFrame,
-        PairCalibration, PairKeyframe, PairKeyframes, PairOf, PairSide, Pipeline, PipelineError,
-        PointPair, Reporter, SequenceClock, StageTimings, Step, SurfaceLocation, TopologyChanged,
-        TopologyKey, TrackPlugin, TrackSettings, TrackSystems, TrackedPoint,
+        Anchor, CalibratedCentre, JointKeyframe, JointLocator, JointPairs, Keyframes, Mesh,
+        MeshFrame, PairCalibration, PairKeyframe, PairKeyframes, PairOf, PairSide, ParentJoint,
+        Pipeline, PipelineError, PointPair, Reporter, SequenceClock, StageTimings, Step,
+        SurfaceLocation, TopologyChanged, TopologyKey, TrackPlugin, TrackSettings, TrackSystems,
+        TrackedPoint,
     };
 }

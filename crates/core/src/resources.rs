@@ -31,12 +31,16 @@ pub struct TrackSettings {
     /// A calibration point farther than this from frame 0's surface is
     /// reported with a warning.
     pub calibration_warn_distance: f32,
+    /// Points and joints whose confidence (0..1) falls below this are
+    /// flagged on that frame (flagged, never hidden).
+    pub confidence_threshold: f32,
 }
 
 impl Default for TrackSettings {
     fn default() -> Self {
         Self {
             calibration_warn_distance: 0.01,
+            confidence_threshold: 0.5,
         }
     }
 }

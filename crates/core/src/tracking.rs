@@ -166,6 +166,14 @@ impl JointLocator {
     }
 }
 
+/// The calibrated joint one step nearer the body's root: parent → this joint is a bone.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParentJoint(pub Entity);
+
+/// The joint centre on frame 0, when the calibration knows it better than the pair's midpoint.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct CalibratedCentre(pub Vec3);
+
 /// Relates a pair to the joint it locates.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
 #[relationship(relationship_target = JointPairs)]

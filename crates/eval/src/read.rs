@@ -130,7 +130,8 @@ fn read_table(
         source,
     };
     let found = reader.headers().map_err(csv_error)?;
-    if found.len() != header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
+    // Later columns (a tracker's `confidence,flag`) are allowed and ignored.
+    if found.len() < header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
         return Err(EvalError::Header {
             path: path.to_path_buf(),
             expected: header.join(","),
@@ -147,6 +148,7 @@ fn read_table(
         joints: Vec::new(),
         first_frame: HashMap::new(),
     };
+    let columns = found.len();
     let mut record = csv::StringRecord::new();
     loop {
         let more = reader.read_record(&mut record).map_err(csv_error)?;
@@ -154,11 +156,11 @@ fn read_table(
             break;
         }
         let line = record.position().map_or(0, |p| p.line());
-        if record.len() != header.len() {
+        if record.len() != columns {
             return Err(EvalError::FieldCount {
                 path: path.to_path_buf(),
                 line,
-                expected: header.len(),
+                expected: columns,
                 found: record.len(),
             });
         }

@@ -83,6 +83,8 @@ impl Trajectories {
                             frame: k.frame,
                             time: k.time_s,
                             position: k.position.to_array(),
+                            confidence: k.confidence,
+                            flagged: k.flagged,
                             pairs: j
                                 .pairs
                                 .iter()
@@ -91,6 +93,8 @@ impl Trajectories {
                                     a: p.positions[0].to_array(),
                                     b: p.positions[1].to_array(),
                                     snap_distance: p.snap_distances,
+                                    confidence: p.confidences,
+                                    flagged: p.flagged,
                                 })
                                 .collect(),
                         })
@@ -118,6 +122,8 @@ struct JsonSample {
     frame: usize,
     time: f64,
     position: [f32; 3],
+    confidence: f32,
+    flagged: bool,
     pairs: Vec<JsonPair>,
 }
 
@@ -126,4 +132,6 @@ struct JsonPair {
     a: [f32; 3],
     b: [f32; 3],
     snap_distance: [f32; 2],
+    confidence: [f32; 2],
+    flagged: [bool; 2],
 }

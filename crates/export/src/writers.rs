@@ -45,18 +45,27 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// `joints.csv`: `frame,time,joint,x,y,z`, one row per frame per joint, frame-major.
+/// `joints.csv`: `frame,time,joint,x,y,z,confidence,flag`, one row per frame
+/// per joint, frame-major; `flag` is 1 where the confidence is under the
+/// run's threshold (the row is kept: flagged, never hidden).
 #[must_use]
 pub fn joints_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,x,y,z\n");
+    let mut out = String::from("frame,time,joint,x,y,z,confidence,flag\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             if let Some(k) = joint.keyframes.get(i) {
                 let p = k.position;
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{}",
-                    k.frame, k.time_s, joint.name, p.x, p.y, p.z
+                    "{},{},{},{},{},{},{},{}",
+                    k.frame,
+                    k.time_s,
+                    joint.name,
+                    p.x,
+                    p.y,
+                    p.z,
+                    k.confidence,
+                    u8::from(k.flagged)
                 );
             }
         }
@@ -64,11 +73,11 @@ pub fn joints_csv(run: &Trajectories) -> String {
     out
 }
 
-/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance`; `point` is `a` or `b`
-/// (with several pairs per joint, `a1`, `b1`, ... after the first).
+/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance,confidence,flag`;
+/// `point` is `a` or `b` (with several pairs per joint, `a1`, `b1`, ... after the first).
 #[must_use]
 pub fn points_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,point,x,y,z,snap_distance\n");
+    let mut out = String::from("frame,time,joint,point,x,y,z,snap_distance,confidence,flag\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             for (pair_index, pair) in joint.pairs.iter().enumerate() {
@@ -82,7 +91,7 @@ pub fn points_csv(run: &Trajectories) -> String {
                     };
                     let _ = writeln!(
                         out,
-                        "{},{},{},{}{suffix},{},{},{},{}",
+                        "{},{},{},{}{suffix},{},{},{},{},{},{}",
                         k.frame,
                         k.time_s,
                         joint.name,
@@ -90,7 +99,9 @@ pub fn points_csv(run: &Trajectories) -> String {
                         p.x,
                         p.y,
                         p.z,
-                        k.snap_distances[s]
+                        k.snap_distances[s],
+                        k.confidences[s],
+                        u8::from(k.flagged[s])
                     );
                 }
             }

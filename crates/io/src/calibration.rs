@@ -28,7 +28,8 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use voltrack_core::{
-    Anchor, JointLocator, Keyframes, PairCalibration, PairKeyframes, PairOf, PointPair,
+    Anchor, CalibratedCentre, JointLocator, Keyframes, PairCalibration, PairKeyframes, PairOf,
+    ParentJoint, PointPair,
 };
 
 use crate::IoError;
@@ -281,7 +282,8 @@ impl Calibration {
     /// Spawns one joint locator and one pair entity per joint, in file order,
     /// ready for the tracking stages; returns the joint entities.
     pub fn spawn(&self, world: &mut World) -> Vec<Entity> {
-        self.pairs()
+        let entities: Vec<Entity> = self
+            .pairs()
             .enumerate()
             .map(|(order, (name, calibration))| {
                 let joint = world
@@ -295,7 +297,22 @@ impl Calibration {
                 ));
                 joint
             })
-            .collect()
+            .collect();
+        for (joint, (entity, parent)) in self
+            .joints
+            .iter()
+            .zip(entities.iter().zip(self.parent_indices()))
+        {
+            if let Some(parent) = parent {
+                world
+                    .entity_mut(*entity)
+                    .insert(ParentJoint(entities[parent]));
+            }
+            if let Some(centre) = joint.centre_point() {
+                world.entity_mut(*entity).insert(CalibratedCentre(centre));
+            }
+        }
+        entities
     }
 
     /// Writes the file (to a temporary name first, then renamed).

@@ -73,10 +73,15 @@ pub fn rebuild_or_refit_index(
     Ok(())
 }
 
-struct Snapped {
-    point: glam::Vec3,
-    location: Option<SurfaceLocation>,
-    distance: f32,
+/// Where a point landed on the surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapped {
+    /// The surface point.
+    pub point: glam::Vec3,
+    /// Its triangle and barycentric weights.
+    pub location: Option<SurfaceLocation>,
+    /// Distance from the query (0 for a vertex anchor), mesh units.
+    pub distance: f32,
 }
 
 fn closest(
@@ -107,7 +112,9 @@ fn vertex_location(mesh: &MeshFrame, v: u32) -> Option<SurfaceLocation> {
     })
 }
 
-fn resolve_anchor(
+/// Puts a calibration anchor on `mesh`: a vertex (with the location of a
+/// triangle corner that uses it), or the surface point closest to a position.
+pub fn resolve_anchor(
     anchor: Anchor,
     mesh: &MeshFrame,
     index: &impl SurfaceQuery,

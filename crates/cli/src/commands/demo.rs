@@ -30,7 +30,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
     /// The tracking method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Anchored)]
     pub method: MethodArg,
     /// Also write the tracking outputs here.
     #[arg(long)]

@@ -14,6 +14,9 @@ use crate::progress::BarReporter;
 /// The tracking methods on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
+    /// The default: points anchored to the surface, carried across rebuilds by local
+    /// registration; joint centres from the calibration offset in segment frames; confidence.
+    Anchored,
     /// The published method: closest point to p = c + v + a/2, joint = pair midpoint.
     Paper,
 }
@@ -21,6 +24,7 @@ pub enum MethodArg {
 impl From<MethodArg> for Method {
     fn from(m: MethodArg) -> Self {
         match m {
+            MethodArg::Anchored => Method::Anchored,
             MethodArg::Paper => Method::Paper,
         }
     }
@@ -49,7 +53,7 @@ pub struct TrackArgs {
     #[arg(long)]
     pub frames: Option<usize>,
     /// The tracking method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Anchored)]
     pub method: MethodArg,
     /// No progress bar.
     #[arg(long, short)]

@@ -1,0 +1,317 @@
+//! Point-to-plane ICP of a small rigid patch onto a surface, about a centre,
+//! gated by distance and normal agreement, damped towards its start.
+//!
+//! Each pair (source s, closest target point q with normal n) gives one row
+//! `[(s − c) × n, n] · (ω, τ) = (q − s) · n` of the small-angle linearisation;
+//! the 6×6 normal equations get a Tikhonov term that pulls the solution
+//! towards the initial guess, and are solved only in the directions the
+//! patch can see (a cylinder cannot see sliding along or turning about its
+//! axis: there the guess stands).
+
+use glam::{DQuat, DVec3, Vec3};
+
+use crate::geometry::{RigidMotion, SymmetricEigen, solve_symmetric};
+
+/// The closest point of a target surface, with the surface normal there.
+pub trait IcpTarget {
+    /// The closest surface point within `max_distance` of `point` and the
+    /// unit normal of the surface there, or `None`.
+    fn closest_with_normal(&self, point: Vec3, max_distance: f32) -> Option<(Vec3, Vec3)>;
+}
+
+/// How [`fit_patch`] runs; distances in mesh units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpSettings {
+    /// Gauss-Newton iterations.
+    pub iterations: usize,
+    /// Largest pair distance accepted on the first iteration.
+    pub initial_gate: f32,
+    /// Largest pair distance accepted on the last iterations (the gate
+    /// shrinks geometrically from `initial_gate` to this).
+    pub final_gate: f32,
+    /// Smallest cosine between source and target normals of a pair.
+    pub min_normal_cos: f32,
+    /// Tikhonov weight of the pull towards the initial guess, relative to
+    /// the total pair weight (rotations measured as arcs at `lever`).
+    pub damping: f64,
+    /// Length that turns rotations into distances for the damping: about the patch radius.
+    pub lever: f32,
+}
+
+/// What a fit found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpFit {
+    /// The motion to apply on top of the initial guess.
+    pub motion: RigidMotion,
+    /// RMS point-to-plane distance of the inliers after the fit, mesh units.
+    pub residual: f32,
+    /// Share of source points that are inliers after the fit, 0..1.
+    pub inlier_share: f32,
+    /// Smallest over largest eigenvalue of the (lever-scaled) normal
+    /// equations: 0 for a patch that cannot see some motion at all.
+    pub condition: f64,
+}
+
+impl IcpFit {
+    /// No motion, no inliers: what a fit without data returns.
+    #[must_use]
+    pub fn none() -> Self {
+        Self {
+            motion: RigidMotion::IDENTITY,
+            residual: f32::INFINITY,
+            inlier_share: 0.0,
+            condition: 0.0,
+        }
+    }
+}
+
+/// Fits the patch `source` (points and unit normals, already at their
+/// predicted place) rigidly onto `target`, rotating about `centre`.
+/// Never returns NaN: degenerate or empty patches give the identity.
+pub fn fit_patch(
+    source: &[(Vec3, Vec3)],
+    centre: Vec3,
+    target: &impl IcpTarget,
+    settings: &IcpSettings,
+) -> IcpFit {
+    if source.is_empty() || settings.iterations == 0 {
+        return IcpFit::none();
+    }
+    let lever = f64::from(settings.lever.max(1e-9));
+    let mut motion = RigidMotion::IDENTITY;
+    // Accumulated deviation from the guess, (ω · lever, τ): what damping pulls back.
+    let mut total = [0.0f64; 6];
+    let iterations = settings.iterations;
+    let shrink = if iterations > 1 {
+        (settings.final_gate / settings.initial_gate.max(1e-12))
+            .max(1e-6)
+            .powf(1.0 / (iterations.saturating_sub(2).max(1)) as f32)
+    } else {
+        1.0
+    };
+    let mut gate = settings.initial_gate.max(settings.final_gate);
+    let mut condition = 0.0;
+    for _ in 0..iterations {
+        let c = motion.apply_f64(centre.as_dvec3());
+        let mut h = [[0.0f64; 6]; 6];
+        let mut g = [0.0f64; 6];
+        let mut weight_sum = 0.0;
+        for &(s, n_s) in source {
+            let s = motion.apply_f64(s.as_dvec3());
+            let n_s = motion.rotation * n_s.as_dvec3();
+            let Some((q, n_q)) = target.closest_with_normal(s.as_vec3(), gate) else {
+                continue;
+            };
+            let n_q = n_q.as_dvec3();
+            if n_s.dot(n_q) < f64::from(settings.min_normal_cos) {
+                continue;
+            }
+            let r = (q.as_dvec3() - s).dot(n_q);
+            // Tukey's biweight within the gate.
+            let u = r / f64::from(gate);
+            if u.abs() >= 1.0 {
+                continue;
+            }
+            let w = (1.0 - u * u).powi(2);
+            let arm = (s - c).cross(n_q) / lever;
+            let row = [arm.x, arm.y, arm.z, n_q.x, n_q.y, n_q.z];
+            for i in 0..6 {
+                g[i] += w * row[i] * r;
+                for j in 0..6 {
+                    h[i][j] += w * row[i] * row[j];
+                }
+            }
+            weight_sum += w;
+        }
+        if weight_sum <= 0.0 {
+            break;
+        }
+        condition = {
+            let e = SymmetricEigen::new(&h);
+            if e.values[5] > 0.0 {
+                (e.values[0] / e.values[5]).max(0.0)
+            } else {
+                0.0
+            }
+        };
+        let lambda = settings.damping * weight_sum;
+        for i in 0..6 {
+            h[i][i] += lambda;
+            g[i] -= lambda * total[i];
+        }
+        let (x, _) = solve_symmetric(&h, &g, 1e-9);
+        if !x.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        for i in 0..6 {
+            total[i] += x[i];
+        }
+        let omega = DVec3::new(x[0], x[1], x[2]) / lever;
+        let step = RigidMotion::about(
+            c,
+            if omega.length_squared() > 0.0 {
+                DQuat::from_scaled_axis(omega)
+            } else {
+                DQuat::IDENTITY
+            },
+            DVec3::new(x[3], x[4], x[5]),
+        );
+        motion = step.after(&motion);
+        gate = (gate * shrink).max(settings.final_gate);
+    }
+    if !motion.is_finite() {
+        return IcpFit::none();
+    }
+    // Score the final pose with the final gate.
+    let (mut inliers, mut sum) = (0usize, 0.0f64);
+    for &(s, n_s) in source {
+        let s = motion.apply(s);
+        let n_s = motion.rotate(n_s);
+        if let Some((q, n_q)) = target.closest_with_normal(s, settings.final_gate)
+            && n_s.dot(n_q) >= settings.min_normal_cos
+        {
+            let r = f64::from((q - s).dot(n_q));
+            inliers += 1;
+            sum += r * r;
+        }
+    }
+    IcpFit {
+        motion,
+        residual: if inliers > 0 {
+            (sum / inliers as f64).sqrt() as f32
+        } else {
+            f32::INFINITY
+        },
+        inlier_share: inliers as f32 / source.len() as f32,
+        condition,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An analytic target: the plane z = 0, or the cylinder x² + y² = r².
+    enum Shape {
+        Plane,
+        Cylinder(f32),
+        Sphere(f32),
+    }
+
+    impl IcpTarget for Shape {
+        fn closest_with_normal(&self, p: Vec3, max: f32) -> Option<(Vec3, Vec3)> {
+            let (q, n) = match self {
+                Shape::Plane => (Vec3::new(p.x, p.y, 0.0), Vec3::Z),
+                Shape::Cylinder(r) => {
+                    let radial = Vec3::new(p.x, p.y, 0.0).normalize_or_zero();
+                    (radial * *r + Vec3::Z * p.z, radial)
+                }
+                Shape::Sphere(r) => {
+                    let n = p.normalize_or_zero();
+                    (n * *r, n)
+                }
+            };
+            (q.distance(p) <= max).then_some((q, n))
+        }
+    }
+
+    fn settings() -> IcpSettings {
+        IcpSettings {
+            iterations: 12,
+            initial_gate: 0.05,
+            final_gate: 0.01,
+            min_normal_cos: 0.5,
+            damping: 1e-4,
+            lever: 0.1,
+        }
+    }
+
+    /// A patch of the shape around `centre`, displaced by `offset`.
+    fn patch(shape: &Shape, centre: Vec3, offset: RigidMotion) -> Vec<(Vec3, Vec3)> {
+        let mut out = Vec::new();
+        for i in -5..=5 {
+            for j in -5..=5 {
+                let (u, v) = (i as f32 * 0.01, j as f32 * 0.01);
+                let (p, n) = match shape {
+                    Shape::Plane => (centre + Vec3::new(u, v, 0.0), Vec3::Z),
+                    Shape::Cylinder(r) => {
+                        let a = u / r;
+                        let n = Vec3::new(a.cos(), a.sin(), 0.0);
+                        (n * *r + Vec3::Z * (centre.z + v), n)
+                    }
+                    Shape::Sphere(r) => {
+                        let n = Vec3::new(u, v, 1.0).normalize();
+                        (n * *r, n)
+                    }
+                };
+                out.push((offset.apply(p), offset.rotate(n)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn recovers_a_small_motion_on_a_well_conditioned_patch() {
+        let shape = Shape::Sphere(0.1);
+        let offset = RigidMotion::about(
+            DVec3::new(0.0, 0.0, 0.1),
+            DQuat::from_rotation_x(0.05),
+            DVec3::new(0.004, -0.003, 0.006),
+        );
+        let source = patch(&shape, Vec3::ZERO, offset);
+        let fit = fit_patch(&source, offset.apply(Vec3::Z * 0.1), &shape, &settings());
+        // The sphere sees translation, not rotation about its centre: check what it sees.
+        for &(s, _) in &source {
+            let back = fit.motion.apply(s);
+            assert!((back.length() - 0.1).abs() < 2e-4, "{back}");
+        }
+        assert!(fit.inlier_share > 0.99 && fit.residual < 1e-4, "{fit:?}");
+    }
+
+    #[test]
+    fn a_plane_cannot_slide_and_keeps_its_guess() {
+        let shape = Shape::Plane;
+        let lifted = RigidMotion {
+            rotation: DQuat::IDENTITY,
+            translation: DVec3::new(0.0, 0.0, 0.005),
+        };
+        let source = patch(&shape, Vec3::ZERO, lifted);
+        let fit = fit_patch(&source, Vec3::Z * 0.005, &shape, &settings());
+        let moved = fit.motion.apply(Vec3::Z * 0.005);
+        assert!(moved.z.abs() < 1e-4, "{moved}");
+        // No in-plane slide: the data cannot see it and the damping holds the guess.
+        assert!(moved.truncate().length() < 1e-6, "{moved}");
+        assert!(fit.condition < 1e-6, "{}", fit.condition);
+        assert!(fit.motion.is_finite());
+    }
+
+    #[test]
+    fn a_cylinder_keeps_its_axial_position() {
+        let shape = Shape::Cylinder(0.04);
+        let off = RigidMotion {
+            rotation: DQuat::IDENTITY,
+            translation: DVec3::new(0.003, 0.0, 0.0),
+        };
+        let source = patch(&shape, Vec3::ZERO, off);
+        let start = off.apply(Vec3::new(0.04, 0.0, 0.0));
+        let fit = fit_patch(&source, start, &shape, &settings());
+        let end = fit.motion.apply(start);
+        assert!((end.x - 0.04).abs() < 2e-4, "{end}");
+        assert!(end.z.abs() < 1e-6, "axial slide {end}");
+        assert!(fit.condition < 1e-3);
+    }
+
+    #[test]
+    fn degenerate_inputs_never_give_nan() {
+        let fit = fit_patch(&[], Vec3::ZERO, &Shape::Plane, &settings());
+        assert_eq!(fit.motion, RigidMotion::IDENTITY);
+        let few = [(Vec3::new(0.0, 0.0, 0.002), Vec3::Z); 2];
+        let fit = fit_patch(&few, Vec3::ZERO, &Shape::Plane, &settings());
+        assert!(fit.motion.is_finite() && fit.residual.is_finite());
+        // Normals that all disagree: no inliers, no motion.
+        let flipped = [(Vec3::new(0.0, 0.0, 0.002), -Vec3::Z); 8];
+        let fit = fit_patch(&flipped, Vec3::ZERO, &Shape::Plane, &settings());
+        assert_eq!(fit.motion, RigidMotion::IDENTITY);
+        assert_eq!(fit.inlier_share, 0.0);
+    }
+}

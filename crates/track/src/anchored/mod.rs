@@ -1,0 +1,27 @@
+//! The anchored Snap stage: points ride the surface within a topology
+//! segment and are carried across each rebuild by local registration.
+//!
+//! - Within a segment (same connectivity) a point keeps its triangle and
+//!   barycentric weights and moves with the surface exactly: no prediction,
+//!   no snap, no slide.
+//! - On a new mesh, [`transfer_point`] takes the old patch around the point
+//!   (about 10 cm on an adult), moves it forward with its own recent
+//!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
+//!   gated by distance and normal, damped towards the prediction), carries
+//!   the point through, snaps it with its normal and re-anchors it.
+//! - Every carried point gets a confidence from its snap distance,
+//!   registration residual, inlier share and normal agreement.
+
+mod confidence;
+mod history;
+mod icp;
+mod snap;
+mod surface;
+mod transfer;
+
+pub use confidence::{ConfidenceScale, falloff, transfer_confidence};
+pub use history::{HISTORY_FRAMES, MeshHistory, VertexAdjacency};
+pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
+pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
+pub use surface::{NormalSnap, Surface, face_normal};
+pub use transfer::{OldSegment, TransferSettings, Transferred, transfer_point};

@@ -1,0 +1,211 @@
+//! Carrying one anchored point from the last mesh of a topology segment onto
+//! the first mesh of the next: predict the old patch forward with its own
+//! recent motion, register it rigidly onto the new mesh, carry the point
+//! through both, and snap it with its normal.
+
+use glam::Vec3;
+use voltrack_core::SurfaceLocation;
+
+use super::history::VertexAdjacency;
+use super::icp::{IcpFit, IcpSettings, fit_patch};
+use super::surface::{Surface, face_normal};
+use crate::geometry::{RigidMotion, fit_rigid};
+
+/// Tolerances of a transfer, mesh units (see [`TransferSettings::for_body`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransferSettings {
+    /// Geodesic patch radius around the point: large enough to see the
+    /// limb's curvature (smaller patches slide), small enough to be rigid.
+    pub patch_radius: f32,
+    /// Patch vertices used in the fit (an even subsample of the patch).
+    pub patch_points: usize,
+    /// The registration.
+    pub icp: IcpSettings,
+    /// Smallest cosine between expected and found normals when snapping.
+    pub snap_min_cos: f32,
+    /// How far along its normal a snap looks for a compatible surface.
+    pub snap_search: f32,
+    /// Frames of the old segment averaged (rigidly aligned) to take noise
+    /// off the point's last position before carrying it.
+    pub denoise_frames: usize,
+}
+
+impl TransferSettings {
+    /// Settings for a body whose largest extent is `body_size` mesh units
+    /// (about 1.75 for a standing adult in metres): a 10 cm patch, 5 mm
+    /// final gate and 60° normal gate at that size.
+    #[must_use]
+    pub fn for_body(body_size: f32) -> Self {
+        let s = body_size.max(1e-6);
+        let patch_radius = 0.057 * s;
+        Self {
+            patch_radius,
+            patch_points: 120,
+            icp: IcpSettings {
+                iterations: 8,
+                initial_gate: 0.02 * s,
+                final_gate: 0.003 * s,
+                min_normal_cos: 0.5,
+                damping: 0.02,
+                lever: patch_radius,
+            },
+            snap_min_cos: 0.3,
+            snap_search: 0.03 * s,
+            denoise_frames: 3,
+        }
+    }
+}
+
+/// The old segment a point is carried from.
+#[derive(Debug, Clone, Copy)]
+pub struct OldSegment<'a> {
+    /// Vertex positions of the last frames of the old topology, newest first.
+    pub frames: &'a [&'a [Vec3]],
+    /// Its triangles.
+    pub triangles: &'a [[u32; 3]],
+    /// Its vertex adjacency.
+    pub adjacency: &'a VertexAdjacency,
+}
+
+/// A carried point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transferred {
+    /// Its position on the new mesh.
+    pub point: Vec3,
+    /// Its new anchor.
+    pub location: SurfaceLocation,
+    /// Distance from the carried position to the new surface, mesh units.
+    pub snap_distance: f32,
+    /// Cosine between the carried normal and the new surface's normal there.
+    pub normal_cos: f32,
+    /// The patch's motion from the last old frame to the new one.
+    pub motion: RigidMotion,
+    /// The registration's own figures.
+    pub fit: IcpFit,
+}
+
+fn evaluate(positions: &[Vec3], triangles: &[[u32; 3]], at: SurfaceLocation) -> Option<Vec3> {
+    let [i, j, k] = *triangles.get(at.triangle as usize)?;
+    let p = |v: u32| positions.get(v as usize).copied();
+    let w = at.barycentric;
+    Some(p(i)? * w.x + p(j)? * w.y + p(k)? * w.z)
+}
+
+/// Area-weighted vertex normal from the adjacency (its neighbour list holds
+/// each incident triangle's other two corners in winding order).
+fn vertex_normal(positions: &[Vec3], adjacency: &VertexAdjacency, v: u32) -> Vec3 {
+    let p = positions[v as usize];
+    adjacency
+        .neighbours(v)
+        .chunks_exact(2)
+        .map(|c| (positions[c[0] as usize] - p).cross(positions[c[1] as usize] - p))
+        .sum::<Vec3>()
+        .normalize_or_zero()
+}
+
+/// Carries the point at `location` of `old` onto `surface`. `last_motion`
+/// is the patch's motion over the previous frame, used as the prediction
+/// when the old segment has a single frame (a rebuild every frame).
+/// `None` if the location does not exist on the old mesh or the new surface
+/// is empty.
+#[must_use]
+pub fn transfer_point(
+    old: &OldSegment<'_>,
+    location: SurfaceLocation,
+    last_motion: Option<RigidMotion>,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<Transferred> {
+    let newest = *old.frames.first()?;
+    let p1 = evaluate(newest, old.triangles, location)?;
+    let n1 = face_normal(newest, old.triangles, location.triangle);
+    let seeds = old.triangles[location.triangle as usize];
+    let gathered = old.adjacency.patch(
+        newest,
+        &seeds,
+        p1,
+        settings.patch_radius,
+        settings.patch_points * 12,
+    );
+    let stride = gathered.len().div_ceil(settings.patch_points.max(1)).max(1);
+    let patch: Vec<u32> = gathered.iter().step_by(stride).copied().collect();
+    let at = |frame: &[Vec3]| -> Vec<Vec3> { patch.iter().map(|&v| frame[v as usize]).collect() };
+    let now = at(newest);
+
+    // The patch's own motion predicts where it is on the new frame: quadratic
+    // per vertex with three frames, linear with two, then one rigid fit, so
+    // vertex noise averages out over the patch.
+    let predicted_vertices: Option<Vec<Vec3>> = match old.frames {
+        [v1, v2, v3, ..] => Some(
+            patch
+                .iter()
+                .map(|&v| {
+                    let v = v as usize;
+                    3.0 * v1[v] - 3.0 * v2[v] + v3[v]
+                })
+                .collect(),
+        ),
+        [v1, v2] => Some(
+            patch
+                .iter()
+                .map(|&v| 2.0 * v1[v as usize] - v2[v as usize])
+                .collect(),
+        ),
+        _ => None,
+    };
+    let prediction = predicted_vertices
+        .and_then(|q| fit_rigid(&now, &q))
+        .or(last_motion)
+        .unwrap_or(RigidMotion::IDENTITY);
+
+    // Average the point's last positions in the patch's frame: per-frame
+    // vertex noise would otherwise be carried into the new anchor each rebuild.
+    let mut sum = p1.as_dvec3();
+    let mut count = 1.0;
+    for frame in old
+        .frames
+        .iter()
+        .skip(1)
+        .take(settings.denoise_frames.saturating_sub(1))
+    {
+        if let (Some(p), Some(align)) = (
+            evaluate(frame, old.triangles, location),
+            fit_rigid(&at(frame), &now),
+        ) {
+            sum += align.apply_f64(p.as_dvec3());
+            count += 1.0;
+        }
+    }
+    let start = (sum / count).as_vec3();
+
+    let source: Vec<(Vec3, Vec3)> = patch
+        .iter()
+        .zip(&now)
+        .map(|(&v, &p)| {
+            (
+                prediction.apply(p),
+                prediction.rotate(vertex_normal(newest, old.adjacency, v)),
+            )
+        })
+        .filter(|(_, n)| *n != Vec3::ZERO)
+        .collect();
+    let centre = prediction.apply(start);
+    let fit = fit_patch(&source, centre, surface, &settings.icp);
+    let motion = fit.motion.after(&prediction);
+    let carried = motion.apply(start);
+    let expected = motion.rotate(n1);
+    let snap = surface.snap_with_normal(
+        carried,
+        expected,
+        settings.snap_min_cos,
+        settings.snap_search,
+    )?;
+    Some(Transferred {
+        point: snap.point,
+        location: snap.location,
+        snap_distance: snap.distance,
+        normal_cos: snap.normal_cos,
+        motion,
+        fit,
+    })
+}

@@ -218,9 +218,12 @@ pub fn synthesize(
     let sigma_m = f64::from(options.noise_sigma_mm) / 1000.0;
     let mut output = Vec::new();
 
+    // A clip whose last pose is not its first would make every joint jump
+    // when it loops, which no capture does: such clips play back and forth.
+    let clip_time = seamless_clip_time(&character, scale, file_height * scale);
     for frame in 0..options.frames {
         let time_s = frame as f64 / options.fps;
-        let pose = character.pose_at(time_s);
+        let pose = character.pose_at_clip_time(clip_time(time_s));
         character.posed_positions(&pose, &mut source);
         for p in &mut source {
             *p *= scale;
@@ -413,4 +416,37 @@ pub fn output_paths(out_dir: &Path) -> [PathBuf; 5] {
         out_dir.join("truth/points.csv"),
         out_dir.join("meta.json"),
     ]
+}
+
+/// Largest jump of a joint, as a share of the character's height, that a
+/// loop of the clip may make and still count as seamless.
+const SEAMLESS_LOOP_SHARE: f32 = 0.005;
+
+/// How sequence time maps to clip time: looping when the clip's last pose
+/// matches its first (within [`SEAMLESS_LOOP_SHARE`] of the height), else
+/// back and forth.
+fn seamless_clip_time(
+    character: &Character,
+    scale: f32,
+    height: f32,
+) -> impl Fn(f64) -> f32 + use<> {
+    let clip = character.clip().cloned();
+    let seamless = clip.as_ref().is_none_or(|c| {
+        let first = character.joint_positions(&character.pose_at_clip_time(c.start_s));
+        let last = character.joint_positions(&character.pose_at_clip_time(c.end_s));
+        let jump = first
+            .iter()
+            .zip(&last)
+            .map(|(a, b)| a.distance(*b) * scale)
+            .fold(0.0f32, f32::max);
+        jump <= SEAMLESS_LOOP_SHARE * height.max(1e-6)
+    });
+    if !seamless {
+        tracing::info!("the clip's last pose differs from its first: it plays back and forth");
+    }
+    move |time_s| match &clip {
+        None => 0.0,
+        Some(c) if seamless => c.looped_time(time_s),
+        Some(c) => c.ping_pong_time(time_s),
+    }
 }

@@ -221,6 +221,20 @@ impl Clip {
         }
         (f64::from(self.start_s) + time_s.rem_euclid(duration)) as f32
     }
+
+    /// The clip time shown at sequence time `time_s` when the clip plays
+    /// forward, then backward, then forward again: continuous for a clip
+    /// whose last pose is not its first (looping would make it jump).
+    #[must_use]
+    pub fn ping_pong_time(&self, time_s: f64) -> f32 {
+        let duration = f64::from(self.duration_s());
+        if duration <= 0.0 {
+            return self.start_s;
+        }
+        let u = time_s.rem_euclid(2.0 * duration);
+        let u = if u <= duration { u } else { 2.0 * duration - u };
+        (f64::from(self.start_s) + u) as f32
+    }
 }
 
 #[cfg(test)]
@@ -321,6 +335,19 @@ mod tests {
         c.times_s = vec![0.0, 1.0];
         c.values.pop();
         assert!(c.check().unwrap_err().contains("need 2 values"));
+    }
+
+    #[test]
+    fn ping_pong_turns_back_at_the_ends() {
+        let clip = Clip {
+            name: String::new(),
+            channels: Vec::new(),
+            start_s: 0.5,
+            end_s: 1.5,
+        };
+        assert!((clip.ping_pong_time(0.25) - 0.75).abs() < 1e-6);
+        assert!((clip.ping_pong_time(1.25) - 1.25).abs() < 1e-6);
+        assert!((clip.ping_pong_time(2.25) - 0.75).abs() < 1e-6);
     }
 
     #[test]

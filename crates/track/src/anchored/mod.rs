@@ -24,4 +24,4 @@ pub use history::{HISTORY_FRAMES, MeshHistory, VertexAdjacency};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
-pub use transfer::{OldSegment, TransferSettings, Transferred, transfer_point};
+pub use transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};

@@ -13,7 +13,7 @@ use voltrack_spatial::{SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor};
 use super::confidence::{ConfidenceScale, transfer_confidence};
 use super::history::MeshHistory;
 use super::surface::Surface;
-use super::transfer::{OldSegment, TransferSettings, Transferred, transfer_point};
+use super::transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};
 use crate::geometry::RigidMotion;
 
 /// The body's size: the largest extent of frame 0's bounding box, mesh
@@ -40,6 +40,46 @@ impl BodySize {
 pub struct AnchorState {
     /// Each point's patch motion over its last transfer, keyed by pair and side.
     pub last_motion: HashMap<(Entity, PairSide), RigidMotion>,
+    /// Each pair's width |b − a| on frame 0.
+    pub width: HashMap<Entity, f32>,
+}
+
+/// Relative change of a pair's width beyond which one of its points is
+/// taken to have jumped (a limb's cross-section does not change by a quarter).
+const WIDTH_TOLERANCE: f32 = 0.25;
+
+/// Of two carried points whose distance left the pair's frame-0 width,
+/// re-carries the less confident one with its partner's motion.
+fn keep_width(
+    pair: [&mut Transferred; 2],
+    width: f32,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+    scale: &ConfidenceScale,
+) {
+    let [a, b] = pair;
+    let change = |a: &Transferred, b: &Transferred| (a.point.distance(b.point) - width).abs();
+    if !(width > 0.0) || change(a, b) <= WIDTH_TOLERANCE * width {
+        return;
+    }
+    let (good, bad) = if transfer_confidence(a, scale) >= transfer_confidence(b, scale) {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    if let Some(mut moved) = carry_with(
+        good.motion,
+        bad.start,
+        bad.start_normal,
+        good.fit,
+        surface,
+        settings,
+    ) && change(good, &moved) < change(good, bad)
+    {
+        // Say that it was rescued: no better than half confident.
+        moved.fit.inlier_share = moved.fit.inlier_share.min(0.35);
+        *bad = moved;
+    }
 }
 
 struct Job {
@@ -145,6 +185,15 @@ pub fn anchored_snap(
                     .and_then(|l| transfer_point(&old, l, job.last_motion, &surface, &transfer))
             })
         };
+        let mut results = results;
+        for k in 1..jobs.len() {
+            if jobs[k].pair == jobs[k - 1].pair
+                && let Some(&width) = state.width.get(&jobs[k].pair)
+                && let [Some(a), Some(b)] = &mut results[k - 1..=k]
+            {
+                keep_width([a, b], width, &surface, &transfer, &scale);
+            }
+        }
         for (job, result) in jobs.iter().zip(results) {
             let Ok((_, mut pair, _, _)) = pairs.get_mut(job.pair) else {
                 continue;
@@ -172,7 +221,12 @@ pub fn anchored_snap(
             }
         }
     }
-    for (_, mut pair, _, _) in &mut pairs {
+    for (entity, mut pair, _, _) in &mut pairs {
+        if t == 0 {
+            state
+                .width
+                .insert(entity, pair.a.current.distance(pair.b.current));
+        }
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
             point.flagged = point.confidence < threshold;

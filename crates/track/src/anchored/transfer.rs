@@ -50,7 +50,7 @@ impl TransferSettings {
                 lever: patch_radius,
             },
             snap_min_cos: 0.3,
-            snap_search: 0.03 * s,
+            snap_search: 0.015 * s,
             denoise_frames: 3,
         }
     }
@@ -82,6 +82,42 @@ pub struct Transferred {
     pub motion: RigidMotion,
     /// The registration's own figures.
     pub fit: IcpFit,
+    /// The point's (denoised) position on the last old frame.
+    pub start: Vec3,
+    /// Its surface normal there.
+    pub start_normal: Vec3,
+}
+
+/// Carries a point from `start` (normal `start_normal`) with `motion` and
+/// snaps it with its normal: how a point is moved by its partner's patch
+/// motion when its own registration is not to be trusted.
+#[must_use]
+pub fn carry_with(
+    motion: RigidMotion,
+    start: Vec3,
+    start_normal: Vec3,
+    fit: IcpFit,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<Transferred> {
+    let carried = motion.apply(start);
+    let expected = motion.rotate(start_normal);
+    let snap = surface.snap_with_normal(
+        carried,
+        expected,
+        settings.snap_min_cos,
+        settings.snap_search,
+    )?;
+    Some(Transferred {
+        point: snap.point,
+        location: snap.location,
+        snap_distance: snap.distance,
+        normal_cos: snap.normal_cos,
+        motion,
+        fit,
+        start,
+        start_normal,
+    })
 }
 
 fn evaluate(positions: &[Vec3], triangles: &[[u32; 3]], at: SurfaceLocation) -> Option<Vec3> {
@@ -133,30 +169,42 @@ pub fn transfer_point(
     let now = at(newest);
 
     // The patch's own motion predicts where it is on the new frame: quadratic
-    // per vertex with three frames, linear with two, then one rigid fit, so
-    // vertex noise averages out over the patch.
-    let predicted_vertices: Option<Vec<Vec3>> = match old.frames {
-        [v1, v2, v3, ..] => Some(
-            patch
+    // per vertex with three frames, linear with two, each made one rigid fit so
+    // vertex noise averages out over the patch. A history with a jump in it
+    // (a glitch, a looped animation) mispredicts, so the simpler predictions
+    // are tried in turn when a registration from one finds little to match.
+    let extrapolate = |order: usize| -> Option<RigidMotion> {
+        let q: Vec<Vec3> = match (order, old.frames) {
+            (2, [v1, v2, v3, ..]) => patch
                 .iter()
                 .map(|&v| {
                     let v = v as usize;
                     3.0 * v1[v] - 3.0 * v2[v] + v3[v]
                 })
                 .collect(),
-        ),
-        [v1, v2] => Some(
-            patch
+            (1, [v1, v2, ..]) => patch
                 .iter()
                 .map(|&v| 2.0 * v1[v as usize] - v2[v as usize])
                 .collect(),
-        ),
-        _ => None,
+            _ => return None,
+        };
+        fit_rigid(&now, &q)
     };
-    let prediction = predicted_vertices
-        .and_then(|q| fit_rigid(&now, &q))
-        .or(last_motion)
-        .unwrap_or(RigidMotion::IDENTITY);
+    let (quadratic, linear) = (extrapolate(2), extrapolate(1));
+    // Quadratic and linear disagree by the acceleration over one frame; far
+    // more than that means the older frame is not to be trusted.
+    let quadratic = quadratic.filter(|q| {
+        linear.is_none_or(|l| q.apply(p1).distance(l.apply(p1)) <= 0.5 * settings.icp.initial_gate)
+    });
+    let mut predictions: Vec<RigidMotion> = Vec::with_capacity(4);
+    for candidate in [quadratic, linear, last_motion, Some(RigidMotion::IDENTITY)]
+        .into_iter()
+        .flatten()
+    {
+        if !predictions.contains(&candidate) {
+            predictions.push(candidate);
+        }
+    }
 
     // Average the point's last positions in the patch's frame: per-frame
     // vertex noise would otherwise be carried into the new anchor each rebuild.
@@ -178,34 +226,41 @@ pub fn transfer_point(
     }
     let start = (sum / count).as_vec3();
 
-    let source: Vec<(Vec3, Vec3)> = patch
+    let normals: Vec<Vec3> = patch
         .iter()
-        .zip(&now)
-        .map(|(&v, &p)| {
-            (
-                prediction.apply(p),
-                prediction.rotate(vertex_normal(newest, old.adjacency, v)),
-            )
-        })
-        .filter(|(_, n)| *n != Vec3::ZERO)
+        .map(|&v| vertex_normal(newest, old.adjacency, v))
         .collect();
-    let centre = prediction.apply(start);
-    let fit = fit_patch(&source, centre, surface, &settings.icp);
-    let motion = fit.motion.after(&prediction);
-    let carried = motion.apply(start);
-    let expected = motion.rotate(n1);
-    let snap = surface.snap_with_normal(
-        carried,
-        expected,
-        settings.snap_min_cos,
-        settings.snap_search,
-    )?;
-    Some(Transferred {
-        point: snap.point,
-        location: snap.location,
-        snap_distance: snap.distance,
-        normal_cos: snap.normal_cos,
-        motion,
-        fit,
-    })
+    let register = |prediction: &RigidMotion| -> (RigidMotion, IcpFit) {
+        let source: Vec<(Vec3, Vec3)> = now
+            .iter()
+            .zip(&normals)
+            .filter(|(_, n)| **n != Vec3::ZERO)
+            .map(|(&p, &n)| (prediction.apply(p), prediction.rotate(n)))
+            .collect();
+        let centre = prediction.apply(start);
+        let mut fit = fit_patch(&source, centre, surface, &settings.icp);
+        // A fit that ran off (onto the other arm, the torso) is worse than the
+        // prediction: keep the prediction and let the confidence say so.
+        if fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate
+            || fit.inlier_share < 0.25
+        {
+            fit.motion = RigidMotion::IDENTITY;
+            fit.inlier_share = fit.inlier_share.min(0.2);
+        }
+        (fit.motion.after(prediction), fit)
+    };
+    let mut best: Option<(RigidMotion, IcpFit)> = None;
+    for prediction in &predictions {
+        let (motion, fit) = register(prediction);
+        let good = fit.inlier_share >= 0.5;
+        if best.is_none_or(|(_, b)| fit.inlier_share > b.inlier_share) {
+            best = Some((motion, fit));
+        }
+        if good {
+            break;
+        }
+    }
+    let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
+    let out = carry_with(motion, start, n1, fit, surface, settings);
+    out
 }

@@ -101,6 +101,33 @@ mod tests {
     }
 
     #[test]
+    fn recovers_small_motions_of_a_flat_patch() {
+        for (angle, shift) in [(0.0, 0.0), (0.004, 0.002), (0.02, -0.01)] {
+            let truth = RigidMotion::about(
+                DVec3::new(0.2, 1.0, 0.1),
+                DQuat::from_rotation_z(angle),
+                DVec3::new(shift, 0.5 * shift, 0.0),
+            );
+            let from: Vec<Vec3> = (0..100)
+                .map(|i| {
+                    let f = i as f32;
+                    Vec3::new(
+                        0.2 + 0.03 * (f * 0.37).sin(),
+                        1.0 + 0.03 * (f * 0.71).cos(),
+                        0.1,
+                    )
+                })
+                .collect();
+            let to: Vec<Vec3> = from.iter().map(|&p| truth.apply(p)).collect();
+            let fit = fit_rigid(&from, &to).unwrap();
+            assert!(fit.angle_rad() < angle + 1e-3, "{angle}: {fit:?}");
+            for (a, b) in from.iter().zip(&to) {
+                assert!((fit.apply(*a) - *b).length() < 1e-5, "{angle}: {fit:?}");
+            }
+        }
+    }
+
+    #[test]
     fn degenerate_sets_give_none() {
         let line: Vec<Vec3> = (0..5).map(|i| Vec3::X * i as f32).collect();
         assert!(fit_rigid(&line, &line).is_none());

@@ -42,6 +42,47 @@ pub struct AnchorState {
     pub last_motion: HashMap<(Entity, PairSide), RigidMotion>,
     /// Each pair's width |b − a| on frame 0.
     pub width: HashMap<Entity, f32>,
+    /// Edge lengths of each point's anchor triangle when it was anchored.
+    pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
+}
+
+/// How far an anchor triangle may stretch (an edge's length over its
+/// length when anchored, either way) before the point is carried afresh:
+/// a triangle that bridges two body parts at a contact tears apart as they
+/// separate, and a point on it would ride neither.
+const MAX_STRETCH: f32 = 1.35;
+
+fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
+    let Some(&[i, j, k]) = mesh.triangles.get(at.triangle as usize) else {
+        return [0.0; 3];
+    };
+    let p = |v: u32| {
+        mesh.positions
+            .get(v as usize)
+            .copied()
+            .unwrap_or(Vec3::ZERO)
+    };
+    [
+        p(i).distance(p(j)),
+        p(j).distance(p(k)),
+        p(k).distance(p(i)),
+    ]
+}
+
+/// The largest ratio between matching edges, either way (1 when unchanged).
+fn stretch(now: &[f32; 3], then: &[f32; 3]) -> f32 {
+    now.iter()
+        .zip(then)
+        .map(|(&a, &b)| {
+            if a > 0.0 && b > 0.0 {
+                (a / b).max(b / a)
+            } else if a == b {
+                1.0
+            } else {
+                f32::INFINITY
+            }
+        })
+        .fold(1.0, f32::max)
 }
 
 /// Relative change of a pair's width beyond which one of its points is
@@ -59,7 +100,7 @@ fn keep_width(
 ) {
     let [a, b] = pair;
     let change = |a: &Transferred, b: &Transferred| (a.point.distance(b.point) - width).abs();
-    if !(width > 0.0) || change(a, b) <= WIDTH_TOLERANCE * width {
+    if width.is_nan() || width <= 0.0 || change(a, b) <= WIDTH_TOLERANCE * width {
         return;
     }
     let (good, bad) = if transfer_confidence(a, scale) >= transfer_confidence(b, scale) {
@@ -145,7 +186,13 @@ pub fn anchored_snap(
                 point.flagged = false;
                 continue;
             }
-            match (same_topology, point.location) {
+            let stretched = point.location.is_some_and(|l| {
+                state
+                    .edges
+                    .get(&(entity, side))
+                    .is_some_and(|&e0| stretch(&triangle_edges(mesh, l), &e0) > MAX_STRETCH)
+            });
+            match (same_topology && !stretched, point.location) {
                 (true, Some(location)) => {
                     let position = mesh.evaluate(location).ok_or(SnapError::EmptySurface {
                         frame: mesh.frame_index,
@@ -221,6 +268,8 @@ pub fn anchored_snap(
             }
         }
     }
+    let carried: std::collections::HashSet<(Entity, PairSide)> =
+        jobs.iter().map(|j| (j.pair, j.side)).collect();
     for (entity, mut pair, _, _) in &mut pairs {
         if t == 0 {
             state
@@ -229,6 +278,13 @@ pub fn anchored_snap(
         }
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
+            if (t == 0 || use_frame1 || carried.contains(&(entity, side)))
+                && let Some(location) = point.location
+            {
+                state
+                    .edges
+                    .insert((entity, side), triangle_edges(mesh, location));
+            }
             point.flagged = point.confidence < threshold;
         }
     }

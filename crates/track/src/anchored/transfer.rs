@@ -261,6 +261,5 @@ pub fn transfer_point(
         }
     }
     let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
-    let out = carry_with(motion, start, n1, fit, surface, settings);
-    out
+    carry_with(motion, start, n1, fit, surface, settings)
 }

@@ -30,7 +30,7 @@ pub fn fit_rigid_weighted(
         cf += from[i].as_dvec3() * w;
         ct += to[i].as_dvec3() * w;
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return None;
     }
     cf /= total;
@@ -50,7 +50,7 @@ pub fn fit_rigid_weighted(
             }
         }
     }
-    if !(spread > 0.0) {
+    if spread.is_nan() || spread <= 0.0 {
         return None;
     }
     let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
@@ -63,7 +63,7 @@ pub fn fit_rigid_weighted(
     let eig = SymmetricEigen::new(&n_matrix);
     // A set on a line leaves the rotation about it free: two top eigenvalues tie.
     let gap = eig.values[3] - eig.values[2];
-    if !(gap > 1e-12 * spread) {
+    if gap.is_nan() || gap <= 1e-12 * spread {
         return None;
     }
     let [w, x, y, z] = eig.vectors[3];

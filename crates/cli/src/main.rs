@@ -32,6 +32,8 @@ enum Command {
     Eval(commands::eval::EvalArgs),
     /// Generate, track and score the standard matrix of cases; print the accuracy table.
     Report(commands::report::ReportArgs),
+    /// Show a sequence, its results and truth in the browser; pick calibration pairs by clicking.
+    View(commands::view::ViewArgs),
 }
 
 fn init_logging(verbose: u8) {
@@ -61,6 +63,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => commands::synth::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Report(args) => commands::report::run(args),
+        Command::View(args) => commands::view::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

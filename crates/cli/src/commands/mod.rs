@@ -6,3 +6,4 @@ pub mod eval;
 pub mod report;
 pub mod synth;
 pub mod track;
+pub mod view;

@@ -448,6 +448,14 @@ async function pickAt(clientX, clientY) {
   return nearest;
 }
 state.pickAt = pickAt;
+// Where vertex `v` of frame `pf` (0 or 1) is on the screen, in client pixels.
+state.screenOf = (v, pf = 0) => {
+  const p = anchorPosition({ Vertex: v }, pf === 0 ? state.frame0 : state.frame1);
+  camera.updateMatrixWorld();
+  p.project(camera);
+  const r = renderer.domElement.getBoundingClientRect();
+  return [r.left + ((p.x + 1) / 2) * r.width, r.top + ((1 - p.y) / 2) * r.height];
+};
 
 async function suggest(j, hit, pf) {
   // The parent's (or a child's) midpoint gives the bone, when it is picked.

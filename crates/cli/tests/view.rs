@@ -152,7 +152,9 @@ fn browser_python() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("VOLTRACK_BROWSER_PYTHON") {
         return Some(PathBuf::from(p));
     }
-    let target = Path::new(env!("CARGO_BIN_EXE_voltrack")).ancestors().nth(2)?;
+    let target = Path::new(env!("CARGO_BIN_EXE_voltrack"))
+        .ancestors()
+        .nth(2)?;
     Some(target.join("browser-venv/bin/python")).filter(|p| p.exists())
 }
 
@@ -163,9 +165,7 @@ fn the_page_renders_scrubs_picks_and_saves_in_chromium() {
         return skipped("/usr/bin/chromium is not installed (apt-get install chromium)");
     }
     let Some(python) = browser_python() else {
-        return skipped(
-            "no Python venv with Playwright at target/browser-venv (see .ci/run)",
-        );
+        return skipped("no Python venv with Playwright at target/browser-venv (see .ci/run)");
     };
     let has_playwright = Command::new(&python)
         .args(["-c", "import playwright"])

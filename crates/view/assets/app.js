@@ -23,7 +23,7 @@ scene.add(new THREE.HemisphereLight(0xffffff, 0x445066, 2.2));
 const sun = new THREE.DirectionalLight(0xffffff, 1.6);
 scene.add(sun);
 const meshMaterial = new THREE.MeshStandardMaterial({
-  color: 0xc9b8a6, roughness: 0.85, transparent: true, opacity: 0.72, side: THREE.DoubleSide,
+  color: 0xc9b8a6, roughness: 0.85, transparent: true, opacity: 0.55, side: THREE.DoubleSide,
   depthWrite: false, polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1,
 });
 const mesh = new THREE.Mesh(new THREE.BufferGeometry(), meshMaterial);
@@ -300,6 +300,12 @@ $('errplot').onclick = (e) => {
 };
 
 // ---- calibration ----
+const HINTS = {
+  none: 'drag: orbit · right-drag: pan · wheel: zoom',
+  pickA: 'click point a on the mesh (the nearest vertex is used) · drag to turn the view',
+  pickB: 'click point b, across the limb from a · drag to turn the view',
+  suggest: 'click the limb at the joint: the pair across it is suggested',
+};
 const SIDES = ['left', 'right'];
 const CHAIN = [['shoulder', 'elbow', 'wrist'], ['hip', 'knee', 'ankle']];
 const PRESETS = SIDES.flatMap((s) => CHAIN.flat().map((j) => `${s}_${j}`));
@@ -344,6 +350,7 @@ function renderJoints() {
   for (const j of state.cal.joints) {
     const li = document.createElement('li');
     li.className = j.name === state.selected ? 'selected' : '';
+    li.dataset.joint = j.name;
     const others = state.cal.joints.filter((o) => o.name !== j.name).map((o) => o.name);
     const f1 = state.cal.frame1.find((e) => e.name === j.name && (e.a || e.b));
     li.innerHTML = `<span class="name">${j.name}<br><span class="muted">a ${anchorText(j.a)} · b ${anchorText(j.b)}${f1 ? ` · frame 1: ${anchorText(f1.a)} ${anchorText(f1.b)}` : ''}</span></span>`;
@@ -373,6 +380,7 @@ function renderJoints() {
     $(id).disabled = !can;
     $(id).classList.toggle('active', state.mode === id);
   }
+  $('hint').textContent = HINTS[state.mode] || HINTS.none;
   drawPicks();
 }
 
@@ -398,11 +406,12 @@ function drawPicks() {
   for (const j of list) {
     const sel = j.name === state.selected;
     const a = anchorPosition(j.a, fr), b = anchorPosition(j.b, fr);
-    if (a) picks.add(dot(a, 0xff7043, sel ? 1.3 : 0.8));
-    if (b) picks.add(dot(b, 0x26c6da, sel ? 1.3 : 0.8));
+    // The selected joint's pair stands out; the others stay small and dim.
+    if (a) picks.add(dot(a, sel ? 0xff5722 : 0xa1887f, sel ? 1.5 : 0.6));
+    if (b) picks.add(dot(b, sel ? 0x00e5ff : 0x80a0a8, sel ? 1.5 : 0.6));
     if (a && b) {
-      picks.add(line([a, b], sel ? 0xffffff : 0x9e9e9e));
-      picks.add(dot(a.clone().add(b).multiplyScalar(0.5), 0xffffff, sel ? 1.0 : 0.6));
+      picks.add(line([a, b], sel ? 0xffffff : 0x8a8f99));
+      picks.add(dot(a.clone().add(b).multiplyScalar(0.5), 0xffffff, sel ? 1.1 : 0.5));
     }
   }
   const j = state.selected && entry(state.selected, pf);

@@ -73,7 +73,8 @@ pub fn decode_frame(bytes: &[u8]) -> Option<DecodedFrame> {
     if bytes.len() != HEADER_BYTES + 12 * (n + m) {
         return None;
     }
-    let triple = |at: usize| -> Option<[[u8; 4]; 3]> { Some([word(at)?, word(at + 4)?, word(at + 8)?]) };
+    let triple =
+        |at: usize| -> Option<[[u8; 4]; 3]> { Some([word(at)?, word(at + 4)?, word(at + 8)?]) };
     let positions = (0..n)
         .map(|i| triple(HEADER_BYTES + 12 * i).map(|w| w.map(f32::from_le_bytes)))
         .collect::<Option<_>>()?;

@@ -143,7 +143,9 @@ impl ViewerState {
                 if !joints.exists() {
                     return Err(ViewError::Tracks {
                         path: joints,
-                        message: "not found: --result names the folder `voltrack track --out` wrote".into(),
+                        message:
+                            "not found: --result names the folder `voltrack track --out` wrote"
+                                .into(),
                     });
                 }
                 Some(TrackSet::load(&joints, &file_inside(dir, "points.csv")?)?)
@@ -159,7 +161,10 @@ impl ViewerState {
                         message: "not found: --truth names a folder `voltrack synth` wrote".into(),
                     });
                 }
-                Some(TrackSet::load(&joints, &file_inside(dir, "truth/points.csv")?)?)
+                Some(TrackSet::load(
+                    &joints,
+                    &file_inside(dir, "truth/points.csv")?,
+                )?)
             }
             None => None,
         };
@@ -187,9 +192,13 @@ impl ViewerState {
         match (method, path) {
             ("GET", "/" | "/index.html") => Reply::new(200, "text/html; charset=utf-8", INDEX_HTML),
             ("GET", "/app.js") => Reply::new(200, "text/javascript", APP_JS),
-            ("GET", "/three/three.module.js") => Reply::new(200, "text/javascript", THREE_MODULE_JS),
+            ("GET", "/three/three.module.js") => {
+                Reply::new(200, "text/javascript", THREE_MODULE_JS)
+            }
             ("GET", "/three/three.core.js") => Reply::new(200, "text/javascript", THREE_CORE_JS),
-            ("GET", "/three/OrbitControls.js") => Reply::new(200, "text/javascript", ORBIT_CONTROLS_JS),
+            ("GET", "/three/OrbitControls.js") => {
+                Reply::new(200, "text/javascript", ORBIT_CONTROLS_JS)
+            }
             ("GET", "/api/info") => self.info(),
             ("GET", "/api/result") => self.tracks(self.result.as_ref(), "--result"),
             ("GET", "/api/truth") => self.tracks(self.truth.as_ref(), "--truth"),
@@ -223,7 +232,9 @@ impl ViewerState {
 
     fn lock_frames(&self) -> std::sync::MutexGuard<'_, FrameStore> {
         // A panic while decoding leaves the store usable: its cache holds only whole frames.
-        self.frames.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+        self.frames
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     fn frame(&self, index: usize) -> Reply {
@@ -244,7 +255,10 @@ impl ViewerState {
 
     fn calibration(&self) -> Reply {
         let Some(path) = &self.calibration else {
-            return Reply::json(200, &json!({ "path": null, "calibration": null, "error": null }));
+            return Reply::json(
+                200,
+                &json!({ "path": null, "calibration": null, "error": null }),
+            );
         };
         let (calibration, error) = if path.exists() {
             match Calibration::load(path) {
@@ -310,7 +324,9 @@ pub struct Viewer {
 
 impl std::fmt::Debug for Viewer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Viewer").field("port", &self.port).finish_non_exhaustive()
+        f.debug_struct("Viewer")
+            .field("port", &self.port)
+            .finish_non_exhaustive()
     }
 }
 
@@ -411,7 +427,10 @@ fn handle(state: &ViewerState, mut request: tiny_http::Request) {
     let reply = if read.is_err() {
         Reply::error(400, "the request body could not be read")
     } else if body.len() as u64 > MAX_BODY_BYTES {
-        Reply::error(413, format!("the request body is over {MAX_BODY_BYTES} bytes"))
+        Reply::error(
+            413,
+            format!("the request body is over {MAX_BODY_BYTES} bytes"),
+        )
     } else {
         state.respond(method, &url, &body)
     };

@@ -83,9 +83,9 @@ pub fn suggest_pair(mesh: &MeshFrame, request: &SuggestRequest) -> Result<Sugges
     let size = (hi - lo).length();
     // Start just past the clicked surface so the ray does not hit it again.
     let start = point + direction * (size * 1e-5);
-    let exit = bvh
-        .cast_ray(start, direction, size)
-        .ok_or_else(|| suggest_error("the click's ray does not come out of the surface again; click on a limb"))?;
+    let exit = bvh.cast_ray(start, direction, size).ok_or_else(|| {
+        suggest_error("the click's ray does not come out of the surface again; click on a limb")
+    })?;
     let far = start + direction * exit.t;
     let inner = (point + far) * 0.5;
     let half_chord = point.distance(far) * 0.5;
@@ -157,7 +157,11 @@ mod tests {
         let s = suggest_pair(&mesh, &request).unwrap();
         assert_ne!(s.a, s.b);
         let mid = (mesh.positions[s.a as usize] + mesh.positions[s.b as usize]) * 0.5;
-        assert!(mid.distance(elbow) < 0.03, "midpoint {} m from the elbow", mid.distance(elbow));
+        assert!(
+            mid.distance(elbow) < 0.03,
+            "midpoint {} m from the elbow",
+            mid.distance(elbow)
+        );
         // With the shoulder given, the same.
         let shoulder = demo.joint_position("shoulder", 0).unwrap();
         let with_parent = SuggestRequest {

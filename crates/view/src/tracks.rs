@@ -59,7 +59,11 @@ pub fn read_tracks(path: &Path, points: bool) -> Result<Tracks, ViewError> {
     };
     let frame_col = required("frame")?;
     let joint_col = required("joint")?;
-    let point_col = if points { Some(required("point")?) } else { None };
+    let point_col = if points {
+        Some(required("point")?)
+    } else {
+        None
+    };
     let xyz_cols = [required("x")?, required("y")?, required("z")?];
     let snap_col = column("snap_distance");
     let confidence_col = column("confidence");
@@ -91,9 +95,12 @@ pub fn read_tracks(path: &Path, points: bool) -> Result<Tracks, ViewError> {
                 Some(_) => number(col.unwrap_or_default(), name).map(Some),
             }
         };
-        let frame: usize = field(frame_col)
-            .parse()
-            .map_err(|_| at(format!("`frame` is `{}`, not a frame index", field(frame_col))))?;
+        let frame: usize = field(frame_col).parse().map_err(|_| {
+            at(format!(
+                "`frame` is `{}`, not a frame index",
+                field(frame_col)
+            ))
+        })?;
         let key = (
             field(joint_col).to_owned(),
             point_col.map(|c| field(c).to_owned()),
@@ -191,7 +198,10 @@ mod tests {
         let path = dir.path().join("joints.csv");
         std::fs::write(&path, "frame,time,joint,x,y,z\n0,0,elbow,1,oops,3\n").unwrap();
         let e = read_tracks(&path, false).unwrap_err().to_string();
-        assert!(e.contains("joints.csv") && e.contains("line 2") && e.contains("`y` is `oops`"), "{e}");
+        assert!(
+            e.contains("joints.csv") && e.contains("line 2") && e.contains("`y` is `oops`"),
+            "{e}"
+        );
         std::fs::write(&path, "frame,joint,x,y\n").unwrap();
         let e = read_tracks(&path, false).unwrap_err().to_string();
         assert!(e.contains("no `z` column"), "{e}");

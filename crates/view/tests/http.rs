@@ -35,7 +35,9 @@ impl Served {
     /// Sends raw bytes, returns the status and body.
     fn raw(&self, bytes: &[u8]) -> (u16, Vec<u8>) {
         let mut stream = TcpStream::connect(("127.0.0.1", self.port)).unwrap();
-        stream.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_secs(60)))
+            .unwrap();
         stream.write_all(bytes).unwrap();
         let mut answer = Vec::new();
         let _ = stream.read_to_end(&mut answer);
@@ -202,7 +204,12 @@ fn other_paths_are_refused_and_bad_requests_do_not_stop_the_server() {
     assert!(status == 413 || status == 403, "{status}");
     let (status, body) = served.json("POST", "/api/suggest", b"{not json");
     assert_eq!(status, 400);
-    assert!(body["error"].as_str().unwrap().contains("bad suggest request"));
+    assert!(
+        body["error"]
+            .as_str()
+            .unwrap()
+            .contains("bad suggest request")
+    );
     let (status, _) = served.request("DELETE", "/api/calibration", &[]);
     assert_eq!(status, 404);
     let (status, _) = served.get("/api/info");

@@ -72,7 +72,10 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     if !args.no_open
         && let Err(e) = opener::open_browser(viewer.url())
     {
-        eprintln!("could not open a browser ({e}); open {} yourself", viewer.url());
+        eprintln!(
+            "could not open a browser ({e}); open {} yourself",
+            viewer.url()
+        );
     }
     viewer.serve();
     Ok(())

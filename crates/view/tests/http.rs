@@ -371,3 +371,49 @@ fn suggest_answers_a_pair_across_the_limb() {
     );
     assert_eq!(status, 400);
 }
+
+/// Frames by index from `input` equal the frames `open_sequence` reads in order.
+fn assert_random_access_matches(input: &Path, options: &OpenOptions, order: &[usize]) {
+    let mut source = voltrack_io::open_sequence(input, options).unwrap();
+    let expected: Vec<_> = std::iter::from_fn(|| source.next_frame())
+        .map(Result::unwrap)
+        .collect();
+    let mut store = FrameStore::open(input, options)
+        .unwrap()
+        .with_cache_frames(2);
+    assert_eq!(store.frame_count(), expected.len());
+    for &index in order {
+        let got = store.frame(index).unwrap();
+        let want = &expected[index];
+        assert_eq!(
+            got.positions,
+            want.positions,
+            "{} frame {index}",
+            input.display()
+        );
+        assert_eq!(
+            got.triangles,
+            want.triangles,
+            "{} frame {index}",
+            input.display()
+        );
+        assert_eq!(got.time_s, want.time_s);
+    }
+}
+
+#[test]
+fn alembic_and_gltf_frames_by_index_match_their_sources() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../io/tests/fixtures");
+    let abc = fixtures.join("alembic/changing_topology.abc");
+    assert_random_access_matches(&abc, &OpenOptions::new(30.0), &[2, 0, 1, 2]);
+    // glTF is read forward: going back reopens it.
+    let gltf = OpenOptions {
+        frames: Some(5),
+        ..OpenOptions::new(30.0)
+    };
+    assert_random_access_matches(
+        &fixtures.join("gltf/CesiumMan.glb"),
+        &gltf,
+        &[3, 4, 0, 2, 2],
+    );
+}

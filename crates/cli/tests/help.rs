@@ -10,7 +10,15 @@ fn help_lists_the_commands() {
         .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for command in ["track", "demo", "calibrate", "synth", "eval", "report"] {
+    for command in [
+        "track",
+        "demo",
+        "calibrate",
+        "synth",
+        "eval",
+        "report",
+        "view",
+    ] {
         assert!(text.contains(command), "{text}");
     }
 }

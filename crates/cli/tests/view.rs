@@ -254,3 +254,39 @@ fn the_page_renders_scrubs_picks_and_saves_in_chromium() {
         demo.frames
     );
 }
+
+#[test]
+fn a_missing_sequence_or_results_folder_is_named_and_fails() {
+    let work = tempfile::tempdir().unwrap();
+    let missing = work.path().join("no_such_take");
+    let out = voltrack()
+        .args(["view", "--no-open", "--port", "0"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("no_such_take") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "no address is printed for a viewer that does not start"
+    );
+
+    let out = voltrack()
+        .args(["view", "--demo", "--no-open", "--port", "0", "--result"])
+        .arg(work.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("joints.csv") && stderr.contains("not found"),
+        "{stderr}"
+    );
+
+    let out = voltrack().args(["view", "--no-open"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "neither a sequence nor --demo");
+}

@@ -55,10 +55,13 @@ function decodeFrame(buf) {
 }
 function loadFrame(i) {
   if (!frameCache.has(i)) {
-    frameCache.set(i, fetch(`/api/frame/${i}`).then(async (r) => {
+    const promise = fetch(`/api/frame/${i}`).then(async (r) => {
       if (!r.ok) throw new Error((await r.json()).error);
       return decodeFrame(await r.arrayBuffer());
-    }));
+    });
+    // A failed frame is asked for again next time rather than remembered.
+    promise.catch(() => { if (frameCache.get(i) === promise) frameCache.delete(i); });
+    frameCache.set(i, promise);
     while (frameCache.size > KEEP_FRAMES) frameCache.delete(frameCache.keys().next().value);
   }
   return frameCache.get(i);
@@ -183,9 +186,16 @@ function showFrame(fr) {
 async function setFrame(i) {
   i = Math.max(0, Math.min(state.info.frame_count - 1, i | 0));
   state.frame = i;
-  const fr = await loadFrame(i);
-  if (state.frame === i) showFrame(fr);
-  return fr;
+  try {
+    const fr = await loadFrame(i);
+    if (state.frame === i) showFrame(fr);
+    return fr;
+  } catch (e) {
+    setPlaying(false);
+    state.shown = i; // so playback is not stuck waiting for it
+    $('frameinfo').textContent = `frame ${i}: ${e.message}`;
+    return null;
+  }
 }
 state.setFrame = setFrame;
 

@@ -127,6 +127,16 @@ fn the_page_and_its_scripts_are_served() {
     assert_eq!(info["frame_count"], 12);
     assert_eq!(info["has_result"], false);
     assert_eq!(info["frame1_shares_topology"], true);
+    drop(served);
+
+    // Rebuilt on every frame: frame 1 has its own topology, so `frame1` entries apply.
+    let rebuilt = DemoLimb {
+        remesh_every: 1,
+        ..small_demo()
+    };
+    let served = Served::start(ViewerConfig::new(FrameStore::demo(rebuilt).unwrap()));
+    let (_, info) = served.json("GET", "/api/info", &[]);
+    assert_eq!(info["frame1_shares_topology"], false);
 }
 
 #[test]

@@ -183,18 +183,28 @@ function showFrame(fr) {
   drawErrors();
 }
 
+// One frame is loaded at a time: while the slider races ahead, the load under
+// way goes on to whichever frame is wanted when it ends, instead of queueing
+// every frame passed over.
+let loading = false;
 async function setFrame(i) {
-  i = Math.max(0, Math.min(state.info.frame_count - 1, i | 0));
-  state.frame = i;
+  state.frame = Math.max(0, Math.min(state.info.frame_count - 1, i | 0));
+  if (loading) return null;
+  loading = true;
+  let want = state.frame;
   try {
-    const fr = await loadFrame(i);
-    if (state.frame === i) showFrame(fr);
-    return fr;
+    for (;;) {
+      const fr = await loadFrame(want);
+      if (state.frame === want) { showFrame(fr); return fr; }
+      want = state.frame;
+    }
   } catch (e) {
     setPlaying(false);
-    state.shown = i; // so playback is not stuck waiting for it
-    $('frameinfo').textContent = `frame ${i}: ${e.message}`;
+    state.shown = want; // so playback is not stuck waiting for it
+    $('frameinfo').textContent = `frame ${want}: ${e.message}`;
     return null;
+  } finally {
+    loading = false;
   }
 }
 state.setFrame = setFrame;
@@ -451,9 +461,10 @@ async function pickAt(clientX, clientY) {
   const r = renderer.domElement.getBoundingClientRect();
   const ndc = new THREE.Vector2(((clientX - r.left) / r.width) * 2 - 1, -((clientY - r.top) / r.height) * 2 + 1);
   raycaster.setFromCamera(ndc, camera);
+  const pf = Number($('pickframe').value);
+  if (state.shown !== pf) return null; // picks are on the pick frame's mesh only
   const hit = raycaster.intersectObject(mesh)[0];
   if (!hit) return null;
-  const pf = Number($('pickframe').value);
   const j = entry(state.selected, pf);
   if (state.mode === 'suggest') return suggest(j, hit, pf);
   const fr = pf === 0 ? state.frame0 : state.frame1;

@@ -1,0 +1,266 @@
+//! Carrying one anchored point from the last mesh of a topology segment onto
+//! the first mesh of the next: predict the old patch forward with its own
+//! recent motion, register it rigidly onto the new mesh, carry the point
+//! through both, and snap it with its normal.
+
+use glam::Vec3;
+use voltrack_core::SurfaceLocation;
+
+use super::history::VertexAdjacency;
+use super::icp::{IcpFit, IcpSettings, fit_patch};
+use super::surface::{Surface, face_normal};
+use crate::geometry::{RigidMotion, fit_rigid};
+
+/// Tolerances of a transfer, mesh units (see [`TransferSettings::for_body`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransferSettings {
+    /// Geodesic patch radius around the point: large enough to see the
+    /// limb's curvature (smaller patches slide), small enough to be rigid.
+    pub patch_radius: f32,
+    /// Patch vertices used in the fit (an even subsample of the patch).
+    pub patch_points: usize,
+    /// The registration.
+    pub icp: IcpSettings,
+    /// Smallest cosine between expected and found normals when snapping.
+    pub snap_min_cos: f32,
+    /// How far along its normal a snap looks for a compatible surface.
+    pub snap_search: f32,
+    /// Frames of the old segment averaged (rigidly aligned) to take noise
+    /// off the point's last position before carrying it.
+    pub denoise_frames: usize,
+}
+
+impl TransferSettings {
+    /// Settings for a body whose largest extent is `body_size` mesh units
+    /// (about 1.75 for a standing adult in metres): a 10 cm patch, 5 mm
+    /// final gate and 60° normal gate at that size.
+    #[must_use]
+    pub fn for_body(body_size: f32) -> Self {
+        let s = body_size.max(1e-6);
+        let patch_radius = 0.057 * s;
+        Self {
+            patch_radius,
+            patch_points: 120,
+            icp: IcpSettings {
+                iterations: 8,
+                initial_gate: 0.02 * s,
+                final_gate: 0.003 * s,
+                min_normal_cos: 0.5,
+                damping: 0.02,
+                lever: patch_radius,
+            },
+            snap_min_cos: 0.3,
+            snap_search: 0.015 * s,
+            denoise_frames: 3,
+        }
+    }
+}
+
+/// The old segment a point is carried from.
+#[derive(Debug, Clone, Copy)]
+pub struct OldSegment<'a> {
+    /// Vertex positions of the last frames of the old topology, newest first.
+    pub frames: &'a [&'a [Vec3]],
+    /// Its triangles.
+    pub triangles: &'a [[u32; 3]],
+    /// Its vertex adjacency.
+    pub adjacency: &'a VertexAdjacency,
+}
+
+/// A carried point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transferred {
+    /// Its position on the new mesh.
+    pub point: Vec3,
+    /// Its new anchor.
+    pub location: SurfaceLocation,
+    /// Distance from the carried position to the new surface, mesh units.
+    pub snap_distance: f32,
+    /// Cosine between the carried normal and the new surface's normal there.
+    pub normal_cos: f32,
+    /// The patch's motion from the last old frame to the new one.
+    pub motion: RigidMotion,
+    /// The registration's own figures.
+    pub fit: IcpFit,
+    /// The point's (denoised) position on the last old frame.
+    pub start: Vec3,
+    /// Its surface normal there.
+    pub start_normal: Vec3,
+}
+
+/// Carries a point from `start` (normal `start_normal`) with `motion` and
+/// snaps it with its normal: how a point is moved by its partner's patch
+/// motion when its own registration is not to be trusted.
+#[must_use]
+pub fn carry_with(
+    motion: RigidMotion,
+    start: Vec3,
+    start_normal: Vec3,
+    fit: IcpFit,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<Transferred> {
+    let carried = motion.apply(start);
+    let expected = motion.rotate(start_normal);
+    let snap = surface.snap_with_normal(
+        carried,
+        expected,
+        settings.snap_min_cos,
+        settings.snap_search,
+    )?;
+    Some(Transferred {
+        point: snap.point,
+        location: snap.location,
+        snap_distance: snap.distance,
+        normal_cos: snap.normal_cos,
+        motion,
+        fit,
+        start,
+        start_normal,
+    })
+}
+
+fn evaluate(positions: &[Vec3], triangles: &[[u32; 3]], at: SurfaceLocation) -> Option<Vec3> {
+    let [i, j, k] = *triangles.get(at.triangle as usize)?;
+    let p = |v: u32| positions.get(v as usize).copied();
+    let w = at.barycentric;
+    Some(p(i)? * w.x + p(j)? * w.y + p(k)? * w.z)
+}
+
+/// Area-weighted vertex normal from the adjacency (its neighbour list holds
+/// each incident triangle's other two corners in winding order).
+fn vertex_normal(positions: &[Vec3], adjacency: &VertexAdjacency, v: u32) -> Vec3 {
+    let p = positions[v as usize];
+    adjacency
+        .neighbours(v)
+        .chunks_exact(2)
+        .map(|c| (positions[c[0] as usize] - p).cross(positions[c[1] as usize] - p))
+        .sum::<Vec3>()
+        .normalize_or_zero()
+}
+
+/// Carries the point at `location` of `old` onto `surface`. `last_motion`
+/// is the patch's motion over the previous frame, used as the prediction
+/// when the old segment has a single frame (a rebuild every frame).
+/// `None` if the location does not exist on the old mesh or the new surface
+/// is empty.
+#[must_use]
+pub fn transfer_point(
+    old: &OldSegment<'_>,
+    location: SurfaceLocation,
+    last_motion: Option<RigidMotion>,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<Transferred> {
+    let newest = *old.frames.first()?;
+    let p1 = evaluate(newest, old.triangles, location)?;
+    let n1 = face_normal(newest, old.triangles, location.triangle);
+    let seeds = old.triangles[location.triangle as usize];
+    let gathered = old.adjacency.patch(
+        newest,
+        &seeds,
+        p1,
+        settings.patch_radius,
+        settings.patch_points * 12,
+    );
+    let stride = gathered.len().div_ceil(settings.patch_points.max(1)).max(1);
+    let patch: Vec<u32> = gathered.iter().step_by(stride).copied().collect();
+    let at = |frame: &[Vec3]| -> Vec<Vec3> { patch.iter().map(|&v| frame[v as usize]).collect() };
+    let now = at(newest);
+
+    // The patch's own motion predicts where it is on the new frame: quadratic
+    // per vertex with three frames, linear with two, each made one rigid fit so
+    // vertex noise averages out over the patch. A history with a jump in it
+    // (a glitch, a looped animation) mispredicts, so the simpler predictions
+    // are tried in turn when a registration from one finds little to match.
+    let extrapolate = |order: usize| -> Option<RigidMotion> {
+        let q: Vec<Vec3> = match (order, old.frames) {
+            (2, [v1, v2, v3, ..]) => patch
+                .iter()
+                .map(|&v| {
+                    let v = v as usize;
+                    3.0 * v1[v] - 3.0 * v2[v] + v3[v]
+                })
+                .collect(),
+            (1, [v1, v2, ..]) => patch
+                .iter()
+                .map(|&v| 2.0 * v1[v as usize] - v2[v as usize])
+                .collect(),
+            _ => return None,
+        };
+        fit_rigid(&now, &q)
+    };
+    let (quadratic, linear) = (extrapolate(2), extrapolate(1));
+    // Quadratic and linear disagree by the acceleration over one frame; far
+    // more than that means the older frame is not to be trusted.
+    let quadratic = quadratic.filter(|q| {
+        linear.is_none_or(|l| q.apply(p1).distance(l.apply(p1)) <= 0.5 * settings.icp.initial_gate)
+    });
+    let mut predictions: Vec<RigidMotion> = Vec::with_capacity(4);
+    for candidate in [quadratic, linear, last_motion, Some(RigidMotion::IDENTITY)]
+        .into_iter()
+        .flatten()
+    {
+        if !predictions.contains(&candidate) {
+            predictions.push(candidate);
+        }
+    }
+
+    // Average the point's last positions in the patch's frame: per-frame
+    // vertex noise would otherwise be carried into the new anchor each rebuild.
+    let mut sum = p1.as_dvec3();
+    let mut count = 1.0;
+    for frame in old
+        .frames
+        .iter()
+        .skip(1)
+        .take(settings.denoise_frames.saturating_sub(1))
+    {
+        if let (Some(p), Some(align)) = (
+            evaluate(frame, old.triangles, location),
+            fit_rigid(&at(frame), &now),
+        ) {
+            sum += align.apply_f64(p.as_dvec3());
+            count += 1.0;
+        }
+    }
+    let start = (sum / count).as_vec3();
+
+    let normals: Vec<Vec3> = patch
+        .iter()
+        .map(|&v| vertex_normal(newest, old.adjacency, v))
+        .collect();
+    let register = |prediction: &RigidMotion| -> (RigidMotion, IcpFit) {
+        let source: Vec<(Vec3, Vec3)> = now
+            .iter()
+            .zip(&normals)
+            .filter(|(_, n)| **n != Vec3::ZERO)
+            .map(|(&p, &n)| (prediction.apply(p), prediction.rotate(n)))
+            .collect();
+        let centre = prediction.apply(start);
+        let mut fit = fit_patch(&source, centre, surface, &settings.icp);
+        // A fit that ran off (onto the other arm, the torso) is worse than the
+        // prediction: keep the prediction and let the confidence say so.
+        if fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate
+            || fit.inlier_share < 0.25
+        {
+            fit.motion = RigidMotion::IDENTITY;
+            fit.inlier_share = fit.inlier_share.min(0.2);
+        }
+        (fit.motion.after(prediction), fit)
+    };
+    let mut best: Option<(RigidMotion, IcpFit)> = None;
+    for prediction in &predictions {
+        let (motion, fit) = register(prediction);
+        let good = fit.inlier_share >= 0.5;
+        if best.is_none_or(|(_, b)| fit.inlier_share > b.inlier_share) {
+            best = Some((motion, fit));
+        }
+        if good {
+            break;
+        }
+    }
+    let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
+    let out = carry_with(motion, start, n1, fit, surface, settings);
+    out
+}

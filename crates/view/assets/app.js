@@ -564,7 +564,7 @@ async function start() {
   $('showresult').parentElement.hidden = !state.result;
   $('showtruth').parentElement.hidden = !state.truth;
   const parts = [];
-  if (state.result) parts.push('result: points coloured by confidence (green high, red low), joints yellow');
+  if (state.result) parts.push('result: joints (large) and points coloured by confidence, green high to red low; bones yellow; flagged frames red under the slider');
   if (state.truth) parts.push('truth: blue');
   $('colours').textContent = parts.join('; ');
   state.frame0 = await loadFrame(0);

@@ -8,6 +8,9 @@
 //! patch can see (a cylinder cannot see sliding along or turning about its
 //! axis: there the guess stands).
 
+// Small fixed-size matrix algebra reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use glam::{DQuat, DVec3, Vec3};
 
 use crate::geometry::{RigidMotion, SymmetricEigen, solve_symmetric};

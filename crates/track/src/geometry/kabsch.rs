@@ -1,5 +1,8 @@
 //! Least-squares rigid fit of one point set onto another (Horn's quaternion method).
 
+// Small fixed-size matrix algebra reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use glam::{DQuat, DVec3, Vec3};
 
 use super::linalg::SymmetricEigen;

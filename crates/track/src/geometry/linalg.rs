@@ -3,6 +3,9 @@
 //! Hand-written because the systems are tiny and fixed-size: a cyclic Jacobi
 //! sweep is exact enough in f64 and allocates nothing.
 
+// Small fixed-size matrix algebra reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 /// Eigen-decomposition of a symmetric `N`×`N` matrix.
 #[derive(Debug, Clone, Copy)]
 pub struct SymmetricEigen<const N: usize> {

@@ -13,14 +13,16 @@
 //! summary ([`ErrorStats`]) holds RMSE, mean, median, 95th percentile (linear between ranks), maximum and
 //! the error-growth ratio: the mean over the last 10 % of frames divided by the mean over the first
 //! 10 %, the latter floored at [`GROWTH_FLOOR_MM`] because the first frames sit next to the calibration
-//! and can have almost no error.
+//! and can have almost no error. A second ratio, `growthN`, floors it at twice the noise level (at least
+//! 1 mm, [`noise_growth_floor_mm`]), below which the first frames' error says nothing about tracking.
 //!
 //! The [`mod@write`] module writes `errors.csv`, `summary.csv` and `summary.txt` (the [`table`]), [`plot`]
-//! draws the PNG charts with a bundled font, and [`report`] runs a matrix of generated cases through a
-//! tracker and tabulates their scores.
+//! draws the PNG charts with a bundled font, [`floors`] makes the two no-tracking floors of a generated
+//! case, and [`report`] runs a matrix of generated cases through a tracker and tabulates their scores.
 
 mod error;
 mod evaluate;
+pub mod floors;
 mod meta;
 pub mod plot;
 mod read;
@@ -35,4 +37,7 @@ pub use evaluate::{
 };
 pub use meta::TruthMeta;
 pub use read::{JOINTS_HEADER, RESULT_POINTS_HEADER, TRUTH_POINTS_HEADER};
-pub use stats::{ErrorStats, GROWTH_FLOOR_MM, growth_ratio, growth_window_frames, percentile};
+pub use stats::{
+    ErrorStats, GROWTH_FLOOR_MM, growth_ratio, growth_window_frames, noise_growth_floor_mm,
+    percentile,
+};

@@ -7,6 +7,18 @@ use serde::Serialize;
 /// would be huge and say nothing. Errors below a millimetre are under the mesh resolution anyway.
 pub const GROWTH_FLOOR_MM: f64 = 1.0;
 
+/// The second growth floor: twice the noise level, at least [`GROWTH_FLOOR_MM`]. With noise σ the
+/// first frames' error is of the order of σ whatever the tracker does, so a ratio against less than
+/// that rewards noise, not tracking.
+///
+/// ```
+/// assert_eq!(voltrack_eval::noise_growth_floor_mm(0.0), 1.0);
+/// assert_eq!(voltrack_eval::noise_growth_floor_mm(2.0), 4.0);
+/// ```
+pub fn noise_growth_floor_mm(noise_sigma_mm: f64) -> f64 {
+    (2.0 * noise_sigma_mm).max(GROWTH_FLOOR_MM)
+}
+
 /// Number of frames in each growth window: 10 % of `n_frames`, rounded up, at least one.
 pub fn growth_window_frames(n_frames: usize) -> usize {
     n_frames.div_ceil(10).max(1)
@@ -57,6 +69,15 @@ pub struct ErrorStats {
 }
 
 impl ErrorStats {
+    /// The growth ratio with the first-window mean floored at `floor_mm` instead of
+    /// [`GROWTH_FLOOR_MM`] (never below it); see [`noise_growth_floor_mm`].
+    pub fn growth_ratio_floored(&self, floor_mm: f64) -> f64 {
+        growth_ratio(
+            self.first_window_mean_mm.max(floor_mm),
+            self.last_window_mean_mm,
+        )
+    }
+
     /// Summarises `values_mm`, laid out frame by frame with `per_frame` values in each frame (so the
     /// growth windows cover whole frames). `None` if there are no values or the length is not a whole
     /// number of frames.
@@ -148,6 +169,17 @@ mod tests {
         assert_eq!(growth_ratio(0.25, 4.0), 4.0);
         assert_eq!(growth_ratio(2.0, 4.0), 2.0);
         assert_eq!(growth_ratio(0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn noise_floor_replaces_a_first_window_below_twice_the_noise() {
+        let values: Vec<f64> = (0..10).map(|f| if f == 0 { 1.5 } else { 6.0 }).collect();
+        let s = ErrorStats::from_frames(&values, 1).unwrap();
+        assert_eq!(s.growth_ratio, 4.0);
+        assert_eq!(s.growth_ratio_floored(noise_growth_floor_mm(0.0)), 4.0);
+        assert_eq!(s.growth_ratio_floored(noise_growth_floor_mm(1.0)), 3.0);
+        assert_eq!(s.growth_ratio_floored(noise_growth_floor_mm(0.5)), 4.0);
+        assert_eq!(noise_growth_floor_mm(0.25), GROWTH_FLOOR_MM);
     }
 
     #[test]

@@ -3,12 +3,12 @@
 use std::fmt::Write;
 
 use crate::evaluate::{Evaluation, JointSummary};
-use crate::stats::{ErrorStats, GROWTH_FLOOR_MM};
+use crate::stats::{ErrorStats, GROWTH_FLOOR_MM, noise_growth_floor_mm};
 
 /// Width of one numeric column.
 const COLUMN: usize = 8;
-/// Statistic columns per error kind: rmse, median, p95, max, growth.
-const STATS_PER_KIND: usize = 5;
+/// Statistic columns per error kind: rmse, median, p95, max, growth, growthN.
+const STATS_PER_KIND: usize = 6;
 
 /// Formats the per-joint and overall summaries of `evaluation` as a fixed-width text table.
 pub fn format_table(evaluation: &Evaluation) -> String {
@@ -22,6 +22,7 @@ pub fn format_table(evaluation: &Evaluation) -> String {
         .unwrap_or(0)
         .max("joint".len());
     let block = COLUMN * STATS_PER_KIND;
+    let noise_floor_mm = noise_growth_floor_mm(meta.noise_sigma_mm);
 
     let mut out = String::new();
     // Writing to a String cannot fail, so the results of writeln! are ignored.
@@ -40,13 +41,17 @@ pub fn format_table(evaluation: &Evaluation) -> String {
         out,
         "errors in mm; growth = mean of last 10 % of frames / mean of first 10 % (floored at {GROWTH_FLOOR_MM} mm)"
     );
+    let _ = writeln!(
+        out,
+        "growthN = the same, the first 10 % floored at {noise_floor_mm} mm (twice the noise, at least {GROWTH_FLOOR_MM} mm)"
+    );
     let _ = writeln!(out);
     let groups = format!(
         "{:name_width$}  {:^block$}  {:^block$}",
         "", "joint centre", "surface point"
     );
     let _ = writeln!(out, "{}", groups.trim_end());
-    let heads = ["rmse", "median", "p95", "max", "growth"];
+    let heads = ["rmse", "median", "p95", "max", "growth", "growthN"];
     let mut header = format!("{:name_width$}", "joint");
     for _ in 0..2 {
         header.push_str("  ");
@@ -57,10 +62,14 @@ pub fn format_table(evaluation: &Evaluation) -> String {
     let _ = writeln!(out, "{header}");
     let _ = writeln!(out, "{}", "-".repeat(header.chars().count()));
     for summary in &evaluation.per_joint {
-        let _ = writeln!(out, "{}", row(summary, name_width));
+        let _ = writeln!(out, "{}", row(summary, name_width, noise_floor_mm));
     }
     let _ = writeln!(out, "{}", "-".repeat(header.chars().count()));
-    let _ = writeln!(out, "{}", row(&evaluation.overall, name_width));
+    let _ = writeln!(
+        out,
+        "{}",
+        row(&evaluation.overall, name_width, noise_floor_mm)
+    );
     let _ = writeln!(
         out,
         "overall rmse as share of height: joint centre {:.2} %, surface point {:.2} %",
@@ -70,19 +79,24 @@ pub fn format_table(evaluation: &Evaluation) -> String {
     out
 }
 
-fn row(summary: &JointSummary, name_width: usize) -> String {
+fn row(summary: &JointSummary, name_width: usize, noise_floor_mm: f64) -> String {
     let mut line = format!("{:name_width$}", summary.joint);
     for stats in [&summary.centre, &summary.surface] {
         line.push_str("  ");
-        line.push_str(&stat_cells(stats));
+        line.push_str(&stat_cells(stats, noise_floor_mm));
     }
     line
 }
 
-/// The five numeric cells of one error kind.
-pub(crate) fn stat_cells(s: &ErrorStats) -> String {
+/// The six numeric cells of one error kind; `noise_floor_mm` floors the second growth ratio.
+pub(crate) fn stat_cells(s: &ErrorStats, noise_floor_mm: f64) -> String {
     format!(
-        "{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}",
-        s.rmse_mm, s.median_mm, s.p95_mm, s.max_mm, s.growth_ratio
+        "{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}{:>COLUMN$.2}",
+        s.rmse_mm,
+        s.median_mm,
+        s.p95_mm,
+        s.max_mm,
+        s.growth_ratio,
+        s.growth_ratio_floored(noise_floor_mm)
     )
 }

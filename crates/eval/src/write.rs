@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::EvalError;
 use crate::evaluate::{Evaluation, JointSummary};
-use crate::stats::ErrorStats;
+use crate::stats::{ErrorStats, noise_growth_floor_mm};
 
 /// Header of `errors.csv`.
 pub const ERRORS_HEADER: &[&str] = &[
@@ -21,7 +21,8 @@ pub const ERRORS_HEADER: &[&str] = &[
     "point_b_error_pct_height",
 ];
 
-/// Header of `summary.csv`; `kind` is `centre` (joint centre) or `surface` (points a and b pooled).
+/// Header of `summary.csv`; `kind` is `centre` (joint centre) or `surface` (points a and b pooled);
+/// `growth_ratio_noise_floor` floors the first window at twice the noise, at least 1 mm.
 pub const SUMMARY_HEADER: &[&str] = &[
     "joint",
     "kind",
@@ -37,6 +38,7 @@ pub const SUMMARY_HEADER: &[&str] = &[
     "rmse_pct_height",
     "p95_pct_height",
     "max_pct_height",
+    "growth_ratio_noise_floor",
 ];
 
 /// File name of the per-frame errors.
@@ -135,6 +137,7 @@ fn summary_row(evaluation: &Evaluation, joint: &str, kind: &str, s: &ErrorStats)
         pct(s.rmse_mm),
         pct(s.p95_mm),
         pct(s.max_mm),
+        number(s.growth_ratio_floored(noise_growth_floor_mm(evaluation.meta.noise_sigma_mm))),
     ]
 }
 

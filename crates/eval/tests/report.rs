@@ -7,19 +7,30 @@ use std::path::{Path, PathBuf};
 
 use common::Scene;
 use voltrack_eval::ErrorStats;
+use voltrack_eval::floors::Floor;
 use voltrack_eval::report::{
-    CaseError, CaseFailure, CaseOutcome, CaseScore, CaseSpec, Matrix, REPORT_HEADER, Report, Stage,
-    TruthSpec, format_report, run_report, runner, write_report_outputs,
+    CaseError, CaseFailure, CaseOutcome, CaseScore, CaseSpec, Matrix, REPORT_HEADER, Report,
+    Segments, Stage, TruthSpec, format_report, run_report, runner, write_report_outputs,
 };
+
+fn truth(character: &str, segment_length_frames: usize) -> TruthSpec {
+    TruthSpec {
+        frames: 20,
+        seed: 3,
+        ..TruthSpec::plain(character, segment_length_frames, 0.0)
+    }
+}
 
 fn small_matrix(methods: &[&str]) -> Matrix {
     Matrix {
-        characters: vec!["Alpha".into(), "Beta".into()],
-        segment_lengths_frames: vec![1, 5],
-        noise_sigmas_mm: vec![0.0],
+        truths: vec![
+            truth("Alpha", 1),
+            truth("Alpha", 5),
+            truth("Beta", 1),
+            truth("Beta", 5),
+        ],
         methods: methods.iter().map(|m| m.to_string()).collect(),
-        frames: 20,
-        seed: 3,
+        floors: false,
     }
 }
 
@@ -28,14 +39,17 @@ fn standard_matrix_covers_every_combination() {
     let matrix = Matrix::standard(&["published", "improved"]);
     assert_eq!(matrix.truths().len(), 3 * 3 * 2);
     let cases = matrix.cases();
-    assert_eq!(cases.len(), 3 * 3 * 2 * 2);
+    // Two methods and two floors per truth.
+    assert_eq!(cases.len(), 3 * 3 * 2 * 4);
     assert!(cases.iter().all(|c| c.truth.frames == 270));
     assert_eq!(cases[0].slug(), "CesiumMan_seg1_noise0mm_published");
     assert_eq!(cases[1].slug(), "CesiumMan_seg1_noise0mm_improved");
-    assert_eq!(cases[3].truth.noise_sigma_mm, 1.0);
+    assert_eq!(cases[2].slug(), "CesiumMan_seg1_noise0mm_floor_snapped");
+    assert_eq!(cases[3].floor(), Some(Floor::Midpoint));
+    assert_eq!(cases[4].truth.noise_sigma_mm, 1.0);
     assert_eq!(
         cases.last().unwrap().slug(),
-        "RiggedSimple_seg10_noise1mm_improved"
+        "RiggedSimple_seg10_noise1mm_floor_midpoint"
     );
     let mut slugs: Vec<String> = cases.iter().map(CaseSpec::slug).collect();
     slugs.sort();
@@ -51,7 +65,7 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     let matrix = small_matrix(&["exact", "offset12", "broken", "short"]);
 
     let generate = |truth: &TruthSpec, dir: &Path| -> Result<(), CaseError> {
-        if truth.character == "Beta" && truth.segment_length_frames == 5 {
+        if truth.character == "Beta" && truth.segments == Segments::Fixed(5) {
             return Err("no such rig".into());
         }
         assert_eq!(truth.frames, 20);
@@ -90,8 +104,8 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     );
     assert_eq!(report.outcomes.len(), 16);
     for outcome in &report.outcomes {
-        let beta5 =
-            outcome.case.truth.character == "Beta" && outcome.case.truth.segment_length_frames == 5;
+        let beta5 = outcome.case.truth.character == "Beta"
+            && outcome.case.truth.segments == Segments::Fixed(5);
         match (outcome.case.method.as_str(), &outcome.score) {
             (_, Err(f)) if beta5 => {
                 assert_eq!(f.stage, Stage::Generate);
@@ -119,7 +133,7 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     }
 
     let table = format_report(&report);
-    assert_eq!(table.lines().count(), 16 + 7);
+    assert_eq!(table.lines().count(), 16 + 8);
     assert!(table.contains("6 of 16 cases scored"), "{table}");
 
     let [table_path, csv_path] = write_report_outputs(&report, &work.path().join("out")).unwrap();
@@ -134,11 +148,13 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     assert_eq!(header, REPORT_HEADER);
     let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
     assert_eq!(rows.len(), 16);
-    assert_eq!(&rows[1][3], "offset12");
-    assert_eq!(&rows[1][4], "ok");
-    assert!((rows[1][5].parse::<f64>().unwrap() - 12.0).abs() < 1e-6);
-    assert_eq!(&rows[2][4], "failed:track");
-    assert_eq!(&rows[2][17], "tracker lost the hips");
+    assert_eq!(&rows[1][3], "-");
+    assert_eq!(&rows[1][4], "offset12");
+    assert_eq!(&rows[1][5], "ok");
+    assert!((rows[1][6].parse::<f64>().unwrap() - 12.0).abs() < 1e-6);
+    assert_eq!(&rows[2][5], "failed:track");
+    assert_eq!(rows[2].len(), REPORT_HEADER.len());
+    assert_eq!(&rows[2][REPORT_HEADER.len() - 1], "tracker lost the hips");
 }
 
 #[test]
@@ -146,8 +162,7 @@ fn stale_results_are_removed_before_tracking() {
     let work = tempfile::tempdir().unwrap();
     let scene = Scene::small();
     let matrix = Matrix {
-        characters: vec!["Alpha".into()],
-        segment_lengths_frames: vec![1],
+        truths: vec![truth("Alpha", 1)],
         ..small_matrix(&["exact"])
     };
     let mut first = runner(
@@ -199,12 +214,16 @@ fn stats(rmse_mm: f64, growth_ratio: f64) -> ErrorStats {
 #[test]
 fn report_table_snapshot() {
     let matrix = Matrix {
-        characters: vec!["CesiumMan".into(), "RiggedSimple".into()],
-        segment_lengths_frames: vec![5],
-        noise_sigmas_mm: vec![1.0],
+        truths: vec![
+            TruthSpec::plain("CesiumMan", 5, 1.0),
+            TruthSpec {
+                segments: Segments::Random { min: 1, max: 15 },
+                contact: true,
+                ..TruthSpec::plain("RiggedSimple", 5, 2.0)
+            },
+        ],
         methods: vec!["published".into(), "bone-constrained".into()],
-        frames: 270,
-        seed: 1,
+        floors: false,
     };
     let scores = [
         Ok(CaseScore {
@@ -242,4 +261,80 @@ fn report_table_snapshot() {
         .collect();
     let report = Report { matrix, outcomes };
     insta::assert_snapshot!(format_report(&report));
+}
+
+/// Copies `truth/points.csv` into `truth/snapped_points.csv`, every point moved by `offset_m` in x.
+fn write_snapped(truth_dir: &Path, offset_m: f64) {
+    let text = std::fs::read_to_string(truth_dir.join("truth/points.csv")).unwrap();
+    let mut out = String::new();
+    for (i, line) in text.lines().enumerate() {
+        if i == 0 {
+            out.push_str(line);
+        } else {
+            let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
+            let x: f64 = fields[4].parse().unwrap();
+            fields[4] = (x + offset_m).to_string();
+            out.push_str(&fields.join(","));
+        }
+        out.push('\n');
+    }
+    std::fs::write(truth_dir.join("truth/snapped_points.csv"), out).unwrap();
+}
+
+#[test]
+fn floors_are_scored_from_the_truth_without_tracking() {
+    let work = tempfile::tempdir().unwrap();
+    let scene = Scene::small();
+    let matrix = Matrix {
+        truths: vec![truth("Alpha", 1), truth("Beta", 1), truth("Gamma", 1)],
+        methods: vec!["offset12".into()],
+        floors: true,
+    };
+    let tracked = RefCell::new(0);
+    let mut run = runner(
+        |truth: &TruthSpec, dir: &Path| -> Result<(), CaseError> {
+            scene.write_truth(dir);
+            match truth.character.as_str() {
+                // Truth points exactly on the mesh: the snapped floor is zero.
+                "Alpha" => write_snapped(dir, 0.0),
+                "Beta" => write_snapped(dir, 0.003),
+                // No snapped file: only that floor fails.
+                _ => {}
+            }
+            Ok(())
+        },
+        |case: &CaseSpec, _: &Path, out: &Path| -> Result<(), CaseError> {
+            assert!(case.floor().is_none(), "floors are never tracked");
+            *tracked.borrow_mut() += 1;
+            scene.write_result(out, |_, _| [0.012, 0.0, 0.0]);
+            Ok(())
+        },
+    );
+    let report = run_report(&matrix, work.path(), &mut run).unwrap();
+    assert_eq!(*tracked.borrow(), 3);
+    assert_eq!(report.outcomes.len(), 9);
+    let score = |i: usize| report.outcomes[i].score.as_ref();
+    let alpha_snapped = score(1).unwrap();
+    assert_eq!(report.outcomes[1].case.method, "floor:snapped");
+    assert_eq!(alpha_snapped.surface.max_mm, 0.0);
+    assert!(alpha_snapped.centre.max_mm < 1e-9);
+    // The scene's pairs straddle the centre symmetrically, so the midpoint model is exact.
+    let alpha_midpoint = score(2).unwrap();
+    assert!(alpha_midpoint.centre.max_mm < 1e-9);
+    assert_eq!(alpha_midpoint.surface.max_mm, 0.0);
+    let beta_snapped = score(4).unwrap();
+    assert!((beta_snapped.surface.median_mm - 3.0).abs() < 1e-6);
+    assert!((beta_snapped.centre.rmse_mm - 3.0).abs() < 1e-6);
+    match score(7) {
+        Err(f) => {
+            assert_eq!(f.stage, Stage::Evaluate);
+            assert!(f.message.contains("snapped_points.csv"), "{}", f.message);
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+    assert!(score(8).is_ok());
+    let table = format_report(&report);
+    // Floors are not counted as cases.
+    assert!(table.contains("3 of 3 cases scored"), "{table}");
+    assert!(table.contains("floor:midpoint"), "{table}");
 }

@@ -352,3 +352,47 @@ fn cesium_man_has_nineteen_joints_and_walks() {
     let b = c.joint_positions(&c.pose_at(0.5));
     assert!(a.iter().zip(&b).any(|(a, b)| (*a - *b).length() > 0.05));
 }
+
+#[test]
+fn rotating_a_joint_subtree_turns_what_hangs_below_it() {
+    let c = Character::load(&fixture("RiggedSimple.glb")).unwrap();
+    let pose = c.pose_at(0.4);
+    let mut before = Vec::new();
+    c.posed_positions(&pose, &mut before);
+    let joints = c.joint_positions(&pose);
+    let turn = Quat::from_axis_angle(Vec3::new(0.3, 0.9, 0.1).normalize(), 0.7);
+
+    // The root carries everything: the whole surface turns rigidly about it.
+    let mut whole = pose.clone();
+    c.rotate_joint_subtree(&mut whole, 0, turn);
+    let mut after = Vec::new();
+    c.posed_positions(&whole, &mut after);
+    for (b, a) in before.iter().zip(&after) {
+        let expected = joints[0] + turn * (*b - joints[0]);
+        assert!(a.distance(expected) < 1e-4, "{a} vs {expected}");
+    }
+
+    // The child bone: the root stays, the child joint is the pivot, and some of the surface moves.
+    let mut child = pose.clone();
+    c.rotate_joint_subtree(&mut child, 1, turn);
+    let moved_joints = c.joint_positions(&child);
+    assert!(moved_joints[0].distance(joints[0]) < 1e-6);
+    assert!(moved_joints[1].distance(joints[1]) < 1e-6);
+    c.posed_positions(&child, &mut after);
+    let moved = before
+        .iter()
+        .zip(&after)
+        .filter(|(b, a)| b.distance(**a) > 1e-3)
+        .count();
+    assert!(
+        moved > 0 && moved < before.len(),
+        "{moved} of {}",
+        before.len()
+    );
+
+    // An unknown joint changes nothing.
+    let mut none = pose.clone();
+    c.rotate_joint_subtree(&mut none, 99, turn);
+    c.posed_positions(&none, &mut after);
+    assert_eq!(before, after);
+}

@@ -16,11 +16,13 @@
 //! real sequences alike.
 
 pub mod calibrate;
+pub mod contact;
 mod error;
 mod index;
 mod joints;
 pub mod pseudo_normals;
 mod random;
+pub mod rebuild_variation;
 pub mod remesh;
 mod segments;
 mod sequence;

@@ -7,6 +7,9 @@
 //! - `truth/joints.csv` (`frame,time,joint,x,y,z`): every skin joint's world position;
 //! - `truth/points.csv` (`frame,time,joint,point,x,y,z`): the true path of each
 //!   calibrated point (anchored to the source surface at frame 0);
+//! - `truth/snapped_points.csv` (same columns): each true point's closest point on
+//!   that frame's written (rebuilt, smoothed, noisy) mesh, the best a surface
+//!   tracker can do;
 //! - `meta.json`: the settings and per-segment figures.
 
 use std::fmt::Write as _;
@@ -20,11 +23,13 @@ use voltrack_io::{obj::obj_string, write_atomically};
 
 use crate::SynthError;
 use crate::calibrate::{FoundPair, JointCentre, PairSurface, to_calibration};
+use crate::contact::ArmContact;
 use crate::joints::select_joints;
 use crate::random::SeededRng;
+use crate::rebuild_variation::{offset_at, smoothing_offsets};
 use crate::remesh::{Remeshed, remesh_to_target};
 use crate::segments::Segmenting;
-use voltrack_spatial::TriangleBvh;
+use voltrack_spatial::{SurfaceQuery, TriangleBvh};
 
 /// Settings of one synthesis.
 #[derive(Debug, Clone)]
@@ -47,6 +52,11 @@ pub struct SynthOptions {
     pub joints: Option<Vec<String>>,
     /// Largest voxel grid allowed, bytes.
     pub max_grid_bytes: u64,
+    /// Each rebuild smooths its surface by 0 to this many Laplacian passes, drawn from the seed, so
+    /// rebuilds differ from each other systematically (see [`crate::rebuild_variation`]); 0: none.
+    pub rebuild_smoothing_passes: usize,
+    /// Pose the arms against the body every frame (see [`crate::contact`]).
+    pub contact: bool,
 }
 
 impl Default for SynthOptions {
@@ -61,6 +71,8 @@ impl Default for SynthOptions {
             triangle_target: 65_000,
             joints: None,
             max_grid_bytes: 4 << 30,
+            rebuild_smoothing_passes: 0,
+            contact: false,
         }
     }
 }
@@ -80,6 +92,13 @@ pub struct SynthSummary {
     pub height_m: f32,
     /// The uniform scale applied to the file's coordinates.
     pub scale: f32,
+    /// Smoothing passes each segment's rebuild drew (all 0 without rebuild variation).
+    pub smoothing_passes: Vec<usize>,
+    /// RMS distance of the rebuilt vertices from the true surface, per segment (output units; 0
+    /// without rebuild variation, before noise).
+    pub rebuild_offset_rms: Vec<f32>,
+    /// The shoulder joints the contact case turned (empty without it).
+    pub contact_shoulders: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -102,12 +121,19 @@ struct Meta<'a> {
     seed: u64,
     triangle_target: usize,
     triangle_counts: &'a [usize],
+    rebuild_smoothing_passes: usize,
+    segment_smoothing_passes: &'a [usize],
+    segment_offset_rms_mm: Vec<f32>,
+    contact: bool,
+    contact_shoulders: &'a [String],
 }
 
 /// The current segment's mesh: connectivity and where each vertex rides on the source.
 struct Segment {
     triangles: Vec<[u32; 3]>,
     locations: Vec<SurfaceLocation>,
+    /// Each vertex's move off the source surface, in its source triangle's frame; empty for none.
+    offsets: Vec<Vec3>,
 }
 
 fn evaluate(source: &[Vec3], triangles: &[[u32; 3]], l: SurfaceLocation) -> Vec3 {
@@ -200,6 +226,26 @@ pub fn synthesize(
         None => 1.0,
     };
 
+    let contact = if options.contact {
+        Some(ArmContact::new(
+            character,
+            &character.pose_at(0.0),
+            scale,
+            file_height * scale,
+        )?)
+    } else {
+        None
+    };
+    let contact_shoulders: Vec<String> = contact
+        .as_ref()
+        .map(|c| {
+            c.shoulders(character)
+                .into_iter()
+                .map(str::to_owned)
+                .collect()
+        })
+        .unwrap_or_default();
+
     let mut rng = SeededRng::new(options.seed);
     let starts = options.segmenting.starts(options.frames, &mut rng);
     let mesh_dir = out_dir.join("mesh");
@@ -209,6 +255,9 @@ pub fn synthesize(
 
     let mut joints_csv = String::from("frame,time,joint,x,y,z\n");
     let mut points_csv = String::from("frame,time,joint,point,x,y,z\n");
+    let mut snapped_csv = points_csv.clone();
+    let mut smoothing_passes = Vec::new();
+    let mut rebuild_offset_rms = Vec::new();
     let mut segment: Option<Segment> = None;
     let mut voxel: Option<f32> = None;
     let mut triangle_counts = Vec::new();
@@ -220,7 +269,10 @@ pub fn synthesize(
 
     for frame in 0..options.frames {
         let time_s = frame as f64 / options.fps;
-        let pose = character.pose_at(time_s);
+        let mut pose = character.pose_at(time_s);
+        if let Some(contact) = &contact {
+            contact.apply(character, &mut pose);
+        }
         character.posed_positions(&pose, &mut source);
         for p in &mut source {
             *p *= scale;
@@ -236,6 +288,7 @@ pub fn synthesize(
                 Segmenting::Off => Segment {
                     triangles: source_triangles.to_vec(),
                     locations: vertex_locations(source.len(), source_triangles),
+                    offsets: Vec::new(),
                 },
                 _ => {
                     let mut mesh: Remeshed = remesh_to_target::<TriangleBvh>(
@@ -261,9 +314,33 @@ pub fn synthesize(
                         voxel_mm = mesh.voxel * 1000.0,
                         "rebuilt the mesh"
                     );
+                    // Drawn only with variation on, so the other sequences stay as they were.
+                    let passes = if options.rebuild_smoothing_passes > 0 {
+                        rng.range_inclusive(0, options.rebuild_smoothing_passes)
+                    } else {
+                        0
+                    };
+                    let offsets = if passes > 0 {
+                        smoothing_offsets(
+                            &mesh.positions,
+                            &mesh.triangles,
+                            &mesh.locations,
+                            &source,
+                            source_triangles,
+                            passes,
+                        )
+                    } else {
+                        Vec::new()
+                    };
+                    smoothing_passes.push(passes);
+                    let squares = offsets
+                        .iter()
+                        .fold(0.0f32, |sum, o| sum + o.length_squared());
+                    rebuild_offset_rms.push((squares / mesh.positions.len().max(1) as f32).sqrt());
                     Segment {
                         triangles: mesh.triangles,
                         locations: mesh.locations,
+                        offsets,
                     }
                 }
             };
@@ -279,6 +356,11 @@ pub fn synthesize(
         output.clear();
         if options.segmenting == Segmenting::Off {
             output.extend_from_slice(&source);
+        } else if !seg.offsets.is_empty() {
+            output.extend(seg.locations.iter().zip(&seg.offsets).map(|(l, o)| {
+                evaluate(&source, source_triangles, *l)
+                    + offset_at(&source, source_triangles, *l, *o)
+            }));
         } else {
             output.extend(
                 seg.locations
@@ -353,6 +435,12 @@ pub fn synthesize(
                 names[j], p.x, p.y, p.z
             );
         }
+        // The snapped floor: each true point's closest point on the mesh this frame shows.
+        let mesh_index =
+            TriangleBvh::build(&output, &seg.triangles).map_err(|source| SynthError::Spatial {
+                what: format!("the mesh of frame {frame}"),
+                source,
+            })?;
         for (j, locations) in &truth_points {
             for (side, l) in ["a", "b"].iter().zip(locations) {
                 let p = evaluate(&source, source_triangles, *l);
@@ -361,12 +449,19 @@ pub fn synthesize(
                     "{frame},{time_s},{},{side},{},{},{}",
                     names[*j], p.x, p.y, p.z
                 );
+                let q = mesh_index.project_point(p).map_or(p, |hit| hit.point);
+                let _ = writeln!(
+                    snapped_csv,
+                    "{frame},{time_s},{},{side},{},{},{}",
+                    names[*j], q.x, q.y, q.z
+                );
             }
         }
     }
 
     write_file(&truth_dir.join("joints.csv"), &joints_csv)?;
     write_file(&truth_dir.join("points.csv"), &points_csv)?;
+    write_file(&truth_dir.join("snapped_points.csv"), &snapped_csv)?;
     let character_name = character
         .path()
         .file_stem()
@@ -389,6 +484,11 @@ pub fn synthesize(
         seed: options.seed,
         triangle_target: options.triangle_target,
         triangle_counts: &triangle_counts,
+        rebuild_smoothing_passes: options.rebuild_smoothing_passes,
+        segment_smoothing_passes: &smoothing_passes,
+        segment_offset_rms_mm: rebuild_offset_rms.iter().map(|r| r * 1000.0).collect(),
+        contact: options.contact,
+        contact_shoulders: &contact_shoulders,
     };
     let json =
         serde_json::to_string_pretty(&meta).map_err(|e| SynthError::Invalid(e.to_string()))?;
@@ -400,6 +500,9 @@ pub fn synthesize(
         pairs,
         height_m,
         scale,
+        smoothing_passes,
+        rebuild_offset_rms,
+        contact_shoulders,
     })
 }
 

@@ -1,6 +1,7 @@
-//! `voltrack report`: the accuracy report. Every case of the standard matrix (character × segment
-//! length × noise × method) is generated with `voltrack_synth`, tracked with [`TrackerBuilder`] and
-//! scored by `voltrack_eval`, then tabulated.
+//! `voltrack report`: the accuracy report. Every case of the matrix (the full one by default:
+//! character × segment length × noise, plus random segment lengths, rebuilds that differ and a
+//! contact case; × every tracking method) is generated with `voltrack_synth`, tracked with
+//! [`TrackerBuilder`] and scored by `voltrack_eval`, then tabulated beside its two floors.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -13,7 +14,7 @@ use voltrack::io::gltf::Character;
 use voltrack::io::{Calibration, ObjSequence};
 use voltrack::{Method, TrackerBuilder};
 use voltrack_eval::report::{
-    CaseError, CaseOutcome, CaseRunner, CaseSpec, Matrix, STANDARD_FRAMES, TruthSpec,
+    CaseError, CaseOutcome, CaseRunner, CaseSpec, Matrix, STANDARD_FRAMES, Segments, TruthSpec,
     format_report, run_report, write_report_outputs,
 };
 use voltrack_synth::{Segmenting, SynthOptions, synthesize};
@@ -53,12 +54,29 @@ pub struct ReportArgs {
     /// Triangles per rebuilt mesh [default: 65000, or 3000 with --quick].
     #[arg(long)]
     pub triangles: Option<usize>,
-    /// Tracking methods to compare, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "paper")]
-    pub methods: Vec<MethodArg>,
-    /// Characters to run, comma-separated [default: CesiumMan, RiggedFigure, RiggedSimple].
+    /// Tracking methods to compare, comma-separated [default: every method].
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub methods: Option<Vec<MethodArg>>,
+    /// Which matrix: `full` (the standard grid with 2 mm noise added, random segment lengths,
+    /// rebuilds that differ, the contact case) or `standard` (the grid of 18 cases).
+    #[arg(long, value_enum, default_value_t = MatrixArg::Full)]
+    pub matrix: MatrixArg,
+    /// Only these characters, comma-separated [default: CesiumMan, RiggedFigure, RiggedSimple].
     #[arg(long, value_delimiter = ',')]
     pub characters: Option<Vec<String>>,
+    /// Only these segment lengths, comma-separated: `5`, or `1..15` for random lengths.
+    #[arg(long, value_delimiter = ',', value_parser = parse_segments, value_name = "K|MIN..MAX")]
+    pub segment_lengths: Option<Vec<Segments>>,
+    /// Only these noise levels, mm, comma-separated.
+    #[arg(long, value_delimiter = ',', value_name = "MM")]
+    pub noise_mm: Option<Vec<f64>>,
+    /// Only the cases whose folder name holds one of these, comma-separated (`contact`, `smooth`,
+    /// `CesiumMan_seg5_noise1mm`).
+    #[arg(long, value_delimiter = ',', value_name = "TEXT")]
+    pub cases: Option<Vec<String>>,
+    /// Leave out the two floors (true points snapped to the mesh; pair midpoint of true points).
+    #[arg(long)]
+    pub no_floors: bool,
     /// Folder holding `<character>.glb` (or `.gltf`) [default: crates/io/tests/fixtures/gltf].
     #[arg(long, value_name = "DIR")]
     pub characters_dir: Option<PathBuf>,
@@ -69,6 +87,45 @@ pub struct ReportArgs {
     /// bounds the disk use to one case's frames).
     #[arg(long)]
     pub keep_meshes: bool,
+}
+
+/// The matrices `voltrack report` can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MatrixArg {
+    /// The standard grid plus 2 mm noise, random segment lengths, rebuilds that differ, contact.
+    Full,
+    /// The standard grid: 3 characters × segment lengths 1, 5, 10 × noise 0 and 1 mm.
+    Standard,
+}
+
+/// The methods a report compares when `--methods` is not given: every method the tracker offers.
+fn default_methods() -> Vec<MethodArg> {
+    MethodArg::value_variants().to_vec()
+}
+
+/// `5` or `1..15` (inclusive; `1..=15` too).
+fn parse_segments(text: &str) -> Result<Segments, String> {
+    let frames = |t: &str| -> Result<usize, String> {
+        let n: usize = t
+            .trim()
+            .trim_start_matches('=')
+            .parse()
+            .map_err(|_| format!("`{t}` is not a frame count"))?;
+        if n == 0 {
+            return Err("a segment must be at least 1 frame".into());
+        }
+        Ok(n)
+    };
+    match text.split_once("..") {
+        None => frames(text).map(Segments::Fixed),
+        Some((lo, hi)) => {
+            let (min, max) = (frames(lo)?, frames(hi)?);
+            if max < min {
+                return Err(format!("the range {min}..{max} runs backwards"));
+            }
+            Ok(Segments::Random { min, max })
+        }
+    }
 }
 
 /// The settings a report runs with, defaults resolved.
@@ -82,30 +139,78 @@ struct Settings {
 
 impl Settings {
     fn from_args(args: &ReportArgs) -> Result<Self> {
-        let names: Vec<&str> = args
-            .methods
-            .iter()
-            .map(|&m| Method::from(m).name())
-            .collect();
+        let methods = args.methods.clone().unwrap_or_else(default_methods);
+        let mut names: Vec<&str> = Vec::with_capacity(methods.len());
+        for name in methods.iter().map(|&m| Method::from(m).name()) {
+            if !names.contains(&name) {
+                names.push(name);
+            }
+        }
         if names.is_empty() {
             bail!("--methods needs at least one method");
         }
-        let mut matrix = Matrix::standard(&names);
-        matrix.methods.dedup();
+        let mut matrix = match args.matrix {
+            MatrixArg::Full => Matrix::full(&names),
+            MatrixArg::Standard => Matrix::standard(&names),
+        };
+        matrix.floors = !args.no_floors;
         if let Some(characters) = &args.characters {
             if characters.is_empty() {
                 bail!("--characters needs at least one character");
             }
-            matrix.characters = characters.clone();
+            // A character outside the standard three gets the same cases as the first of them.
+            let template: Vec<TruthSpec> = matrix
+                .truths
+                .iter()
+                .filter(|t| t.character == matrix.truths[0].character)
+                .cloned()
+                .collect();
+            let mut truths = Vec::new();
+            for character in characters {
+                let own: Vec<TruthSpec> = matrix
+                    .truths
+                    .iter()
+                    .filter(|t| &t.character == character)
+                    .cloned()
+                    .collect();
+                if own.is_empty() {
+                    truths.extend(template.iter().map(|t| TruthSpec {
+                        character: character.clone(),
+                        ..t.clone()
+                    }));
+                } else {
+                    truths.extend(own);
+                }
+            }
+            matrix.truths = truths;
         }
-        matrix.frames = args.frames.unwrap_or(if args.quick {
+        if let Some(segments) = &args.segment_lengths {
+            matrix.retain(|t| segments.contains(&t.segments));
+        }
+        if let Some(noise) = &args.noise_mm {
+            matrix.retain(|t| noise.iter().any(|n| (n - t.noise_sigma_mm).abs() < 1e-9));
+        }
+        if let Some(cases) = &args.cases {
+            matrix.retain(|t| {
+                let slug = t.slug();
+                cases.iter().any(|c| slug.contains(c.as_str()))
+            });
+        }
+        if matrix.truths.is_empty() {
+            bail!(
+                "no case of the {:?} matrix is left after --characters, --segment-lengths, --noise-mm and --cases",
+                args.matrix
+            );
+        }
+        let frames = args.frames.unwrap_or(if args.quick {
             QUICK_FRAMES
         } else {
             STANDARD_FRAMES
         });
-        if matrix.frames < 2 {
+        if frames < 2 {
             bail!("--frames must be at least 2: tracking needs two frames");
         }
+        matrix.set_frames(frames);
         let (triangles, triangles_reason) = match (args.triangles, args.quick) {
             (Some(n), _) => (n, "--triangles"),
             (None, true) => (QUICK_TRIANGLES, "--quick"),
@@ -129,15 +234,26 @@ impl Settings {
     /// The lines printed above the table: what was run and why at this size.
     fn header(&self) -> String {
         let m = &self.matrix;
+        let mut characters: Vec<&str> = Vec::new();
+        for t in &m.truths {
+            if !characters.contains(&t.character.as_str()) {
+                characters.push(&t.character);
+            }
+        }
+        let first = &m.truths[0];
         format!(
-            "voltrack report: characters {}; segment lengths {:?} frames; noise {:?} mm; methods {}\n\
+            "voltrack report: {} sequences ({}); methods {}{}\n\
              {} frames at {FPS} fps, {HEIGHT_M} m tall, seed {}; {} triangles per rebuilt mesh ({})\n",
-            m.characters.join(", "),
-            m.segment_lengths_frames,
-            m.noise_sigmas_mm,
+            m.truths.len(),
+            characters.join(", "),
             m.methods.join(", "),
-            m.frames,
-            m.seed,
+            if m.floors {
+                "; floors: snapped, midpoint"
+            } else {
+                ""
+            },
+            first.frames,
+            first.seed,
             self.triangles,
             self.triangles_reason,
         )
@@ -203,12 +319,17 @@ impl CaseRunner for Runner {
             frames: truth.frames,
             fps: FPS,
             height_m: Some(HEIGHT_M),
-            segmenting: Segmenting::Fixed(truth.segment_length_frames),
+            segmenting: match truth.segments {
+                Segments::Fixed(k) => Segmenting::Fixed(k),
+                Segments::Random { min, max } => Segmenting::Random { min, max },
+            },
             noise_sigma_mm: truth.noise_sigma_mm as f32,
             seed: truth.seed,
             triangle_target: self.triangles,
             joints: None,
             max_grid_bytes: MAX_GRID_BYTES,
+            rebuild_smoothing_passes: truth.rebuild_smoothing_passes,
+            contact: truth.contact,
         };
         // A stale mesh folder from an earlier run could hold more frames than this one writes.
         let mesh_dir = truth_dir.join("mesh");
@@ -334,8 +455,14 @@ mod tests {
     }
 
     #[test]
-    fn defaults_are_the_standard_matrix() {
+    fn defaults_are_the_full_matrix_with_every_method() {
         let s = settings(&[]);
+        let every: Vec<&str> = MethodArg::value_variants()
+            .iter()
+            .map(|&m| Method::from(m).name())
+            .collect();
+        assert_eq!(s.matrix, Matrix::full(&every));
+        let s = settings(&["--matrix", "standard", "--methods", "paper,paper"]);
         assert_eq!(s.matrix, Matrix::standard(&["paper"]));
         assert_eq!(s.triangles, DEFAULT_TRIANGLES);
         assert!(
@@ -347,11 +474,63 @@ mod tests {
     #[test]
     fn quick_shrinks_and_explicit_values_win() {
         let s = settings(&["--quick", "--characters", "RiggedSimple"]);
-        assert_eq!(s.matrix.frames, QUICK_FRAMES);
+        assert!(s.matrix.truths.iter().all(|t| t.frames == QUICK_FRAMES));
         assert_eq!(s.triangles, QUICK_TRIANGLES);
-        assert_eq!(s.matrix.characters, ["RiggedSimple"]);
+        assert!(
+            s.matrix
+                .truths
+                .iter()
+                .all(|t| t.character == "RiggedSimple")
+        );
         let s = settings(&["--quick", "--frames", "20", "--triangles", "500"]);
-        assert_eq!((s.matrix.frames, s.triangles), (20, 500));
+        assert_eq!((s.matrix.truths[0].frames, s.triangles), (20, 500));
+    }
+
+    #[test]
+    fn filters_pick_a_subset() {
+        let s = settings(&[
+            "--segment-lengths",
+            "5",
+            "--noise-mm",
+            "1",
+            "--characters",
+            "CesiumMan",
+        ]);
+        let slugs: Vec<String> = s.matrix.truths.iter().map(TruthSpec::slug).collect();
+        assert_eq!(
+            slugs,
+            [
+                "CesiumMan_seg5_noise1mm",
+                "CesiumMan_seg5_noise1mm_smooth6",
+                "CesiumMan_seg5_noise1mm_contact"
+            ]
+        );
+        let s = settings(&["--segment-lengths", "1..15", "--no-floors"]);
+        assert_eq!(s.matrix.truths.len(), 3);
+        assert!(!s.matrix.floors);
+        let s = settings(&["--cases", "contact"]);
+        assert_eq!(s.matrix.truths.len(), 2);
+        // A character outside the matrix gets the first character's cases.
+        let s = settings(&["--characters", "Fox", "--matrix", "standard"]);
+        assert_eq!(s.matrix.truths.len(), 6);
+        let cli = Cli::try_parse_from(["report", "--cases", "nothing-like-this"]).unwrap();
+        let error = Settings::from_args(&cli.report).unwrap_err();
+        assert!(error.to_string().contains("no case"), "{error}");
+    }
+
+    #[test]
+    fn segment_lengths_parse() {
+        assert_eq!(parse_segments("5"), Ok(Segments::Fixed(5)));
+        assert_eq!(
+            parse_segments("1..15"),
+            Ok(Segments::Random { min: 1, max: 15 })
+        );
+        assert_eq!(
+            parse_segments("1..=15"),
+            Ok(Segments::Random { min: 1, max: 15 })
+        );
+        assert!(parse_segments("15..1").unwrap_err().contains("backwards"));
+        assert!(parse_segments("0").is_err());
     }
 
     #[test]

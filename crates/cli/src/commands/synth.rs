@@ -54,6 +54,19 @@ pub struct SynthArgs {
     /// Largest voxel grid allowed, MiB.
     #[arg(long, default_value_t = 4096)]
     pub max_grid_mib: u64,
+    /// Rebuilds that differ: each rebuild smooths its surface by 0 to N Laplacian passes (seeded), so
+    /// one keeps the detail and the next rounds it off and shrinks the limbs a little.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        conflicts_with = "no_remesh"
+    )]
+    pub rebuild_smoothing: usize,
+    /// A contact case: every frame each arm is turned about its shoulder towards the hips until it
+    /// touches the body (the rebuilt mesh merges the surfaces there).
+    #[arg(long)]
+    pub contact: bool,
 }
 
 fn parse_range(text: &str) -> Result<(usize, usize), String> {
@@ -101,6 +114,8 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         triangle_target: args.triangles,
         joints: args.joints.clone(),
         max_grid_bytes: args.max_grid_mib.saturating_mul(1024 * 1024),
+        rebuild_smoothing_passes: args.rebuild_smoothing,
+        contact: args.contact,
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output folder {}", args.out.display()))?;
@@ -125,6 +140,24 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     } else {
         (1000.0, " mm")
     };
+    if !summary.contact_shoulders.is_empty() {
+        println!(
+            "  contact: arms turned against the body at {}",
+            summary.contact_shoulders.join(", ")
+        );
+    }
+    if args.rebuild_smoothing > 0 {
+        let rms_max = summary
+            .rebuild_offset_rms
+            .iter()
+            .fold(0.0f32, |a, &b| a.max(b));
+        println!(
+            "  rebuild variation: smoothing passes per segment {:?}; rebuilt surface up to {:.2}{} RMS off the true one",
+            summary.smoothing_passes,
+            rms_max * if args.keep_size { 1.0 } else { 1000.0 },
+            if args.keep_size { "" } else { " mm" }
+        );
+    }
     for pair in &summary.pairs {
         println!(
             "  {:<28} vertices {:>7} {:>7}  midpoint {:.1}{unit} from the joint",

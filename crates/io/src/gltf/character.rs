@@ -259,6 +259,28 @@ impl Character {
         }
     }
 
+    /// Turns skin joint `joint` (an index into [`Character::joint_names`])
+    /// and every node below it by `rotation`, given in world axes, about the
+    /// joint's world position, as if the animation had rotated that joint a
+    /// little more: the joint positions and the skinned surface follow.
+    pub fn rotate_joint_subtree(&self, pose: &mut Pose, joint: usize, rotation: Quat) {
+        let Some(&node) = self.skin_joints.get(joint) else {
+            return;
+        };
+        let pivot = pose.world[node].w_axis.truncate();
+        let turn = Mat4::from_translation(pivot)
+            * Mat4::from_quat(rotation)
+            * Mat4::from_translation(-pivot);
+        let mut moved = vec![false; self.nodes.len()];
+        // Parents come before children in `order`, so a node's flag follows its parent's.
+        for &n in &self.order {
+            moved[n] = n == node || self.nodes[n].parent.is_some_and(|p| moved[p]);
+            if moved[n] {
+                pose.world[n] = turn * pose.world[n];
+            }
+        }
+    }
+
     /// World position of every skin joint (the origin of its node), in
     /// [`Character::joint_names`] order.
     #[must_use]

@@ -3,9 +3,10 @@
 //! detail of the surface-nets surface and the next rounds it off (fingers, nose, the folds at the
 //! joints) and shrinks the limbs a little.
 //!
-//! Smoothing moves each vertex off the true surface. The move is kept in the frame of the source
-//! triangle the vertex rides on (edge, normal and their cross product), so within the segment the
-//! vertex follows the skinned surface at the same offset, and the truth stays on the true surface.
+//! Smoothing moves each vertex off the true surface. The move's part along the normal of the source
+//! triangle the vertex rides on is kept (the tangential part only re-samples the surface), so within
+//! the segment the vertex follows the skinned surface at the same height above or below it, and the
+//! truth stays on the true surface.
 
 use glam::Vec3;
 use voltrack_core::SurfaceLocation;
@@ -23,7 +24,8 @@ fn triangle_frame(positions: &[Vec3], triangles: &[[u32; 3]], triangle: u32) -> 
 }
 
 /// `passes` uniform Laplacian passes over the mesh `positions`/`triangles`; returns each vertex's move
-/// in the frame of its source triangle (see [`offset_at`]), zero where that triangle is degenerate.
+/// along its source triangle's normal, in that triangle's frame (`(0, 0, h)`, see [`offset_at`]), zero
+/// where that triangle is degenerate.
 pub fn smoothing_offsets(
     positions: &[Vec3],
     triangles: &[[u32; 3]],
@@ -63,7 +65,7 @@ pub fn smoothing_offsets(
         .map(|((p, q), l)| {
             let d = *q - *p;
             match triangle_frame(source, source_triangles, l.triangle) {
-                Some([x, y, z]) => Vec3::new(d.dot(x), d.dot(y), d.dot(z)),
+                Some([_, _, z]) => Vec3::new(0.0, 0.0, d.dot(z)),
                 None => Vec3::ZERO,
             }
         })
@@ -89,24 +91,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn offsets_follow_the_triangle_frame() {
+    fn offsets_follow_the_triangle_normal() {
         let source = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
         let triangles = [[0u32, 1, 2]];
         let location = SurfaceLocation {
             triangle: 0,
             barycentric: Vec3::splat(1.0 / 3.0),
         };
-        // A square whose corner is pulled towards its neighbours by one pass.
-        let positions = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        // A square with one corner raised: one pass pulls it halfway down to its neighbours' mean,
+        // and moves it sideways too, which is dropped.
+        let positions = vec![
+            Vec3::ZERO,
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::Y,
+        ];
         let quad = [[0u32, 1, 2], [0, 2, 3]];
         let offsets = smoothing_offsets(&positions, &quad, &[location; 4], &source, &triangles, 1);
-        // Vertex 1's neighbours are 0 and 2: mean (0.5, 0.5), half way from (1, 0) is (0.75, 0.25).
-        assert!((offsets[1] - Vec3::new(-0.25, 0.25, 0.0)).length() < 1e-6);
-        // Turned a quarter about z, the move turns with the triangle.
-        let turned: Vec<Vec3> = source.iter().map(|p| Vec3::new(-p.y, p.x, p.z)).collect();
+        assert!(
+            (offsets[1] - Vec3::new(0.0, 0.0, -0.5)).length() < 1e-6,
+            "{}",
+            offsets[1]
+        );
+        // Turned a quarter about x, the move turns with the triangle's normal.
+        let turned: Vec<Vec3> = source.iter().map(|p| Vec3::new(p.x, -p.z, p.y)).collect();
         let moved = offset_at(&turned, &triangles, location, offsets[1]);
         assert!(
-            (moved - Vec3::new(-0.25, -0.25, 0.0)).length() < 1e-6,
+            (moved - Vec3::new(0.0, 0.5, 0.0)).length() < 1e-6,
             "{moved}"
         );
         assert!(

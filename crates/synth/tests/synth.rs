@@ -419,3 +419,117 @@ fn surface_nets_of_a_cube_is_closed_and_outward() {
     let m = remesh_at(&p, &t, &t, &q, &n, 0.1, 1 << 30).unwrap();
     assert_closed_outward(&m, 1.0);
 }
+
+fn distance(a: &[String], b: &[String]) -> f32 {
+    let p = |r: &[String]| {
+        Vec3::new(
+            r[4].parse().unwrap(),
+            r[5].parse().unwrap(),
+            r[6].parse().unwrap(),
+        )
+    };
+    p(a).distance(p(b))
+}
+
+#[test]
+fn snapped_points_are_the_truth_on_a_mesh_that_is_the_true_surface() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // No rebuild, no noise: every true point lies on the written mesh, so snapping moves none.
+    synthesize(&c, &small(Segmenting::Off), dir.path()).unwrap();
+    let truth = read_csv(&dir.path().join("truth/points.csv"));
+    let snapped = read_csv(&dir.path().join("truth/snapped_points.csv"));
+    assert_eq!(truth.len(), snapped.len());
+    assert_eq!(truth[0], snapped[0]);
+    for (t, s) in truth[1..].iter().zip(&snapped[1..]) {
+        assert_eq!(t[..4], s[..4]);
+        assert!(distance(t, s) < 1e-5, "{t:?} vs {s:?}");
+    }
+}
+
+#[test]
+fn rebuild_smoothing_moves_rebuilt_surfaces_off_the_truth_by_seeded_amounts() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = SynthOptions {
+        rebuild_smoothing_passes: 6,
+        seed: 2,
+        ..small(Segmenting::Fixed(1))
+    };
+    let summary = synthesize(&c, &options, dir.path()).unwrap();
+    assert_eq!(summary.smoothing_passes.len(), 6);
+    assert!(summary.smoothing_passes.iter().all(|&p| p <= 6));
+    let distinct: std::collections::BTreeSet<usize> =
+        summary.smoothing_passes.iter().copied().collect();
+    assert!(distinct.len() > 1, "{:?}", summary.smoothing_passes);
+    for (passes, rms) in summary
+        .smoothing_passes
+        .iter()
+        .zip(&summary.rebuild_offset_rms)
+    {
+        // Under a voxel (some 3 cm at 3,000 triangles; Laplacian shrinking goes with the voxel's
+        // square): detail is smoothed, the body keeps its shape.
+        assert_eq!(*passes == 0, *rms == 0.0, "{passes} passes, {rms} m");
+        assert!(*rms < 0.03, "{rms} m");
+    }
+    let truth = read_csv(&dir.path().join("truth/points.csv"));
+    let snapped = read_csv(&dir.path().join("truth/snapped_points.csv"));
+    let worst = truth[1..]
+        .iter()
+        .zip(&snapped[1..])
+        .map(|(t, s)| distance(t, s))
+        .fold(0.0f32, f32::max);
+    // Under about a voxel (some 3 cm at 3,000 triangles): the corners are rounded off.
+    assert!(worst > 1e-4 && worst < 0.05, "{worst} m");
+    // The same seed gives the same sequence.
+    let again = tempfile::tempdir().unwrap();
+    let repeat = synthesize(&c, &options, again.path()).unwrap();
+    assert_eq!(repeat.smoothing_passes, summary.smoothing_passes);
+}
+
+#[test]
+fn contact_brings_the_hands_to_the_body_and_needs_arms() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let plain = tempfile::tempdir().unwrap();
+    let touching = tempfile::tempdir().unwrap();
+    let options = small(Segmenting::Fixed(5));
+    synthesize(&c, &options, plain.path()).unwrap();
+    let contact = SynthOptions {
+        contact: true,
+        ..options.clone()
+    };
+    let summary = synthesize(&c, &contact, touching.path()).unwrap();
+    assert_eq!(
+        summary.contact_shoulders,
+        ["arm_joint_L_1", "arm_joint_R_1"]
+    );
+    // The wrists (the last joints of each arm chain) come nearer the hips' vertical axis.
+    let spread = |dir: &Path| -> f32 {
+        let rows = read_csv(&dir.join("truth/joints.csv"));
+        let at = |name: &str| -> Vec3 {
+            let r = rows.iter().find(|r| r[0] == "0" && r[2] == name).unwrap();
+            Vec3::new(r[3].parse().unwrap(), 0.0, r[5].parse().unwrap())
+        };
+        let hips = at("torso_joint_1");
+        at("arm_joint_L_3").distance(hips) + at("arm_joint_R_3").distance(hips)
+    };
+    let (before, after) = (spread(plain.path()), spread(touching.path()));
+    assert!(after < before - 0.05, "{before} m, then {after} m");
+    // The arms touch the body but do not pass through it: the rebuilt surface stays one closed
+    // piece about as large as the plain one (merging removes a little of it, piercing would add).
+    let area = |dir: &Path| {
+        let mesh = read_obj(&dir.join("mesh/frame_00000.obj")).unwrap();
+        voltrack_synth::remesh::surface_area(&mesh.positions, &mesh.triangles)
+    };
+    let (a0, a1) = (area(plain.path()), area(touching.path()));
+    assert!(a1 < a0 * 1.02 && a1 > a0 * 0.8, "{a0} m², then {a1} m²");
+
+    let simple = Character::load(&fixture("RiggedSimple.glb")).unwrap();
+    let error = synthesize(&simple, &contact, touching.path())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("needs arms") && error.contains("Bone.001"),
+        "{error}"
+    );
+}

@@ -13,6 +13,8 @@ fn quick_report_lists_every_case_with_a_score() {
             "--quick",
             "--matrix",
             "standard",
+            "--methods",
+            "paper",
             "--frames",
             "6",
             "--characters",

@@ -377,6 +377,10 @@ impl CaseRunner for Runner {
     fn finished(&mut self, outcome: &CaseOutcome, done: usize, total: usize) {
         let elapsed_min = self.started.elapsed().as_secs_f64() / 60.0;
         let what = match &outcome.score {
+            Ok(s) if outcome.case.floor().is_some() => format!(
+                "centre rmse {:.2} mm, surface median {:.2} mm",
+                s.centre.rmse_mm, s.surface.median_mm
+            ),
             Ok(s) => format!(
                 "centre rmse {:.2} mm, growth {:.2}; tracked in {:.1} s",
                 s.centre.rmse_mm, s.centre.growth_ratio, s.track_s

@@ -12,6 +12,12 @@
 //! surface, their true positions, and the true joint centres, are known at
 //! every frame.
 //!
+//! Two options make the sequence harder in the ways real reconstructions are:
+//! [`rebuild_variation`] (each rebuild smooths its surface differently) and
+//! [`contact`] (the arms posed against the body). The truth folder also holds
+//! each true point snapped to each frame's mesh, the best a surface tracker can
+//! do.
+//!
 //! [`calibrate`] finds a calibration pair across each joint, for synthetic and
 //! real sequences alike.
 

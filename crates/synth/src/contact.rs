@@ -38,6 +38,18 @@ const NEAR_SHOULDER_SHARE: f32 = 0.5;
 /// Angle of the test turn that tells arm from body, radians.
 const TEST_TURN_RAD: f32 = 0.01;
 
+/// An arm within this many clearances of the body counts as touching it.
+const TOUCHING_SHARE: f32 = 2.0;
+
+/// How one arm was posed on one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmTurn {
+    /// The turn towards the body, radians.
+    pub angle_rad: f32,
+    /// Whether the arm ends within two clearances of the body.
+    pub touching: bool,
+}
+
 /// Words of arm joint names, matched case-insensitively.
 const ARM_WORDS: [&str; 3] = ["shoulder", "clavicle", "arm"];
 
@@ -120,17 +132,21 @@ impl ArmContact {
         self.arms.iter().map(|a| names[a.shoulder]).collect()
     }
 
-    /// Turns each arm of `pose` towards the body until it touches (see the module docs); returns the
-    /// angle of each arm, radians. Works in the file's units (before the output's scaling).
-    pub fn apply(&self, character: &Character, pose: &mut Pose) -> Vec<f32> {
-        let mut angles = Vec::with_capacity(self.arms.len());
+    /// Turns each arm of `pose` towards the body until it touches (see the module docs); returns how
+    /// far each arm was turned and how far it is from the body then. Works in the file's units
+    /// (before the output's scaling).
+    pub fn apply(&self, character: &Character, pose: &mut Pose) -> Vec<ArmTurn> {
+        let mut turns = Vec::with_capacity(self.arms.len());
         let mut positions = Vec::new();
         for arm in &self.arms {
             let joints = character.joint_positions(pose);
             let (s, e, c) = (joints[arm.shoulder], joints[arm.elbow], joints[self.root]);
             let axis = (e - s).cross(c - s);
             if axis.length() <= f32::EPSILON * (e - s).length() * (c - s).length() {
-                angles.push(0.0);
+                turns.push(ArmTurn {
+                    angle_rad: 0.0,
+                    touching: false,
+                });
                 continue;
             }
             let axis = axis.normalize();
@@ -159,9 +175,14 @@ impl ArmContact {
                 angle = next;
             }
             character.rotate_joint_subtree(pose, arm.shoulder, Quat::from_axis_angle(axis, angle));
-            angles.push(angle);
+            character.posed_positions(pose, &mut positions);
+            let gap = self.gap(arm, &positions, s, near).map(|(gap, _)| gap);
+            turns.push(ArmTurn {
+                angle_rad: angle,
+                touching: gap.is_some_and(|g| g <= TOUCHING_SHARE * self.clearance),
+            });
         }
-        angles
+        turns
     }
 
     /// The smallest distance from the arm's points (beyond `near` of the shoulder `s`) to the body,

@@ -99,6 +99,10 @@ pub struct SynthSummary {
     pub rebuild_offset_rms: Vec<f32>,
     /// The shoulder joints the contact case turned (empty without it).
     pub contact_shoulders: Vec<String>,
+    /// Per shoulder, the mean turn towards the body over the frames, degrees.
+    pub contact_mean_angle_deg: Vec<f32>,
+    /// Per shoulder, the share of frames on which the arm touches the body.
+    pub contact_touching_share: Vec<f32>,
 }
 
 #[derive(Serialize)]
@@ -126,6 +130,8 @@ struct Meta<'a> {
     segment_offset_rms_mm: Vec<f32>,
     contact: bool,
     contact_shoulders: &'a [String],
+    contact_mean_angle_deg: &'a [f32],
+    contact_touching_share: &'a [f32],
 }
 
 /// The current segment's mesh: connectivity and where each vertex rides on the source.
@@ -246,6 +252,8 @@ pub fn synthesize(
         })
         .unwrap_or_default();
 
+    let mut contact_angle_sum_deg: Vec<f32> = Vec::new();
+    let mut contact_touching: Vec<usize> = Vec::new();
     let mut rng = SeededRng::new(options.seed);
     let starts = options.segmenting.starts(options.frames, &mut rng);
     let mesh_dir = out_dir.join("mesh");
@@ -271,7 +279,13 @@ pub fn synthesize(
         let time_s = frame as f64 / options.fps;
         let mut pose = character.pose_at(time_s);
         if let Some(contact) = &contact {
-            contact.apply(character, &mut pose);
+            let turns = contact.apply(character, &mut pose);
+            contact_angle_sum_deg.resize(turns.len(), 0.0);
+            contact_touching.resize(turns.len(), 0);
+            for (k, turn) in turns.iter().enumerate() {
+                contact_angle_sum_deg[k] += turn.angle_rad.to_degrees();
+                contact_touching[k] += usize::from(turn.touching);
+            }
         }
         character.posed_positions(&pose, &mut source);
         for p in &mut source {
@@ -468,6 +482,13 @@ pub fn synthesize(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let height_m = file_height * scale;
+    let frames_f = options.frames as f32;
+    let contact_mean_angle_deg: Vec<f32> =
+        contact_angle_sum_deg.iter().map(|a| a / frames_f).collect();
+    let contact_touching_share: Vec<f32> = contact_touching
+        .iter()
+        .map(|&n| n as f32 / frames_f)
+        .collect();
     let meta = Meta {
         character: character_name,
         height_m,
@@ -489,6 +510,8 @@ pub fn synthesize(
         segment_offset_rms_mm: rebuild_offset_rms.iter().map(|r| r * 1000.0).collect(),
         contact: options.contact,
         contact_shoulders: &contact_shoulders,
+        contact_mean_angle_deg: &contact_mean_angle_deg,
+        contact_touching_share: &contact_touching_share,
     };
     let json =
         serde_json::to_string_pretty(&meta).map_err(|e| SynthError::Invalid(e.to_string()))?;
@@ -503,6 +526,8 @@ pub fn synthesize(
         smoothing_passes,
         rebuild_offset_rms,
         contact_shoulders,
+        contact_mean_angle_deg,
+        contact_touching_share,
     })
 }
 

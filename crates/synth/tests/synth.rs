@@ -503,6 +503,12 @@ fn contact_brings_the_hands_to_the_body_and_needs_arms() {
         summary.contact_shoulders,
         ["arm_joint_L_1", "arm_joint_R_1"]
     );
+    assert!(
+        summary.contact_touching_share.iter().all(|&s| s > 0.5),
+        "{:?}",
+        summary.contact_touching_share
+    );
+    assert!(summary.contact_mean_angle_deg.iter().all(|&a| a > 1.0));
     // The wrists (the last joints of each arm chain) come nearer the hips' vertical axis.
     let spread = |dir: &Path| -> f32 {
         let rows = read_csv(&dir.join("truth/joints.csv"));

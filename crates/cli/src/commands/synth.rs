@@ -141,10 +141,17 @@ pub fn run(args: &SynthArgs) -> Result<()> {
         (1000.0, " mm")
     };
     if !summary.contact_shoulders.is_empty() {
-        println!(
-            "  contact: arms turned against the body at {}",
-            summary.contact_shoulders.join(", ")
-        );
+        for ((shoulder, angle), share) in summary
+            .contact_shoulders
+            .iter()
+            .zip(&summary.contact_mean_angle_deg)
+            .zip(&summary.contact_touching_share)
+        {
+            println!(
+                "  contact: {shoulder} turned {angle:.1}° towards the body on average, touching it on {:.0} % of the frames",
+                share * 100.0
+            );
+        }
     }
     if args.rebuild_smoothing > 0 {
         let rms_max = summary

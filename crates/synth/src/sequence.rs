@@ -277,7 +277,7 @@ pub fn synthesize(
 
     // A clip whose last pose is not its first would make every joint jump
     // when it loops, which no capture does: such clips play back and forth.
-    let clip_time = seamless_clip_time(&character, scale, file_height * scale);
+    let clip_time = seamless_clip_time(character, scale, file_height * scale);
     for frame in 0..options.frames {
         let time_s = frame as f64 / options.fps;
         let mut pose = character.pose_at_clip_time(clip_time(time_s));

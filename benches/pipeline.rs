@@ -57,7 +57,12 @@ fn sequence_dir(demo: &DemoLimb) -> PathBuf {
 }
 
 fn track(source: impl FrameSource + 'static, demo: &DemoLimb) -> Tracker {
+    track_with(source, demo, Method::default())
+}
+
+fn track_with(source: impl FrameSource + 'static, demo: &DemoLimb, method: Method) -> Tracker {
     let mut tracker = TrackerBuilder::new(source, demo.calibration())
+        .method(method)
         .build()
         .unwrap();
     let run = tracker.run().unwrap();
@@ -120,6 +125,16 @@ fn bench_pipeline(c: &mut Criterion) {
     });
     group.bench_function("track_obj_prefetched", |b| {
         b.iter(|| track(ObjSequence::open(&dir, 30.0).unwrap(), &demo))
+    });
+    // The published method in the same run: the default's cost is read against it.
+    group.bench_function("track_obj_prefetched_paper", |b| {
+        b.iter(|| {
+            track_with(
+                ObjSequence::open(&dir, 30.0).unwrap(),
+                &demo,
+                Method::Paper,
+            )
+        })
     });
     group.finish();
 }

@@ -79,6 +79,7 @@ fn joints_csv_matches_an_independent_implementation() {
         ..DemoLimb::default()
     };
     let run = TrackerBuilder::new(demo.source(), demo.calibration())
+        .method(Method::Paper)
         .build()
         .unwrap()
         .run()

@@ -39,6 +39,7 @@ fn calibration(frame1: Vec<JointCalibration>) -> Calibration {
 
 fn track(frames: Vec<MeshFrame>, calibration: Calibration) -> Trajectories {
     TrackerBuilder::new(MemorySource::new(frames, 10.0), calibration)
+        .method(Method::Paper)
         .prefetch(false)
         .build()
         .unwrap()
@@ -131,6 +132,7 @@ fn a_vertex_anchor_out_of_range_names_the_joint_and_frame() {
     let mut c = calibration(vec![]);
     c.joints[0].b = AnchorSpec::Vertex(99);
     let err = TrackerBuilder::new(MemorySource::new(frames, 10.0), c)
+        .method(Method::Paper)
         .build()
         .unwrap()
         .run()

@@ -128,7 +128,39 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
                 joint.name
             );
         }
+        let flagged: Vec<usize> = joint
+            .keyframes
+            .iter()
+            .filter(|k| k.flagged)
+            .map(|k| k.frame)
+            .collect();
+        if !flagged.is_empty() {
+            tracing::warn!(
+                "joint `{}`: {} of {frames} frames flagged as unsure (flag = 1 in joints.csv): {}",
+                joint.name,
+                flagged.len(),
+                frame_ranges(&flagged)
+            );
+        }
     }
+}
+
+/// `3-7, 12, 40-41`: sorted frame numbers as ranges, at most a few dozen shown.
+fn frame_ranges(frames: &[usize]) -> String {
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    for &f in frames {
+        match ranges.last_mut() {
+            Some((_, end)) if *end + 1 == f => *end = f,
+            _ => ranges.push((f, f)),
+        }
+    }
+    let shown: Vec<String> = ranges
+        .iter()
+        .take(24)
+        .map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") })
+        .collect();
+    let more = if ranges.len() > 24 { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
 }
 
 /// A snap farther than this share of the tracked points' spread marks a frame as doubtful.
@@ -156,6 +188,12 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
+    if args.method == MethodArg::Anchored && !calibration.has_parents() {
+        tracing::warn!(
+            "{}: no joint names a `parent`, so the joints have no bones: joint centres turn with their pair's axis only and bone lengths are not checked",
+            args.calibration.display()
+        );
+    }
     let source = open_input(&args.input, args.fps, args.object.as_deref(), args.frames)?;
     if source.frame_count_hint().is_some_and(|n| n < 2) {
         bail!(
@@ -178,4 +216,12 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn frames_are_shown_as_ranges() {
+        assert_eq!(super::frame_ranges(&[3, 4, 5, 9, 11, 12]), "3-5, 9, 11-12");
+    }
 }

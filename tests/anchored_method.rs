@@ -1,0 +1,180 @@
+//! The anchored method's checks: exact anchoring within a topology segment,
+//! transfer across rebuilds of a rigidly moving body, and normal-aware
+//! snapping at a contact.
+
+use glam::{Quat, Vec3};
+use voltrack::io::{AnchorSpec, Calibration, JointCalibration, MemorySource};
+use voltrack::prelude::*;
+use voltrack::spatial::TriangleBvh;
+use voltrack::track::anchored::Surface;
+
+/// A closed, lumpy ellipsoid (no symmetry a registration could slide along),
+/// tessellated with `rings` × `sectors` quads whose seam starts at `phase`.
+fn body(rings: usize, sectors: usize, phase: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let surface = |theta: f32, phi: f32| {
+        let bump = 1.0 + 0.08 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.05 * (5.0 * theta).cos();
+        Vec3::new(
+            0.25 * theta.sin() * phi.cos(),
+            0.5 * theta.cos(),
+            0.18 * theta.sin() * phi.sin(),
+        ) * bump
+    };
+    let mut positions = vec![surface(0.0, 0.0)];
+    for r in 1..rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..sectors {
+            let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
+            positions.push(surface(theta, phi));
+        }
+    }
+    positions.push(surface(std::f32::consts::PI, 0.0));
+    let south = (positions.len() - 1) as u32;
+    let at = |r: usize, s: usize| (1 + (r - 1) * sectors + s % sectors) as u32;
+    let mut triangles = Vec::new();
+    for s in 0..sectors {
+        triangles.push([0, at(1, s + 1), at(1, s)]);
+        triangles.push([south, at(rings - 1, s), at(rings - 1, s + 1)]);
+    }
+    for r in 1..rings - 1 {
+        for s in 0..sectors {
+            triangles.push([at(r, s), at(r, s + 1), at(r + 1, s + 1)]);
+            triangles.push([at(r, s), at(r + 1, s + 1), at(r + 1, s)]);
+        }
+    }
+    (positions, triangles)
+}
+
+fn frame(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>, index: usize, key: u64) -> MeshFrame {
+    MeshFrame {
+        positions,
+        triangles,
+        topology: TopologyKey(key),
+        frame_index: index,
+        time_s: index as f64 / 30.0,
+        origin: format!("frame {index}"),
+    }
+}
+
+fn calibration(a: AnchorSpec, b: AnchorSpec) -> Calibration {
+    Calibration {
+        joints: vec![JointCalibration::new("joint", a, b)],
+        frame1: Vec::new(),
+    }
+}
+
+fn track(frames: Vec<MeshFrame>, calibration: Calibration) -> Trajectories {
+    TrackerBuilder::new(MemorySource::new(frames, 30.0), calibration)
+        .method(Method::Anchored)
+        .prefetch(false)
+        .build()
+        .unwrap()
+        .run()
+        .unwrap()
+}
+
+#[test]
+fn a_deformation_without_rebuilds_carries_points_exactly() {
+    let (rest, triangles) = body(24, 32, 0.0);
+    // A non-rigid deformation: a twist about y that grows, and a bulge.
+    let frames: Vec<MeshFrame> = (0..20)
+        .map(|i| {
+            let t = i as f32 / 19.0;
+            let moved = rest
+                .iter()
+                .map(|&p| {
+                    let twist = Quat::from_rotation_y(0.6 * t * p.y);
+                    twist * (p * (1.0 + 0.1 * t * p.y)) + Vec3::new(0.2 * t, 0.0, 0.0)
+                })
+                .collect();
+            frame(moved, triangles.clone(), i, 1)
+        })
+        .collect();
+    let (va, vb) = (100u32, 400u32);
+    let run = track(
+        frames.clone(),
+        calibration(AnchorSpec::Vertex(va), AnchorSpec::Vertex(vb)),
+    );
+    for (keys, f) in run.joints[0].pairs[0].iter().zip(&frames) {
+        assert_eq!(keys.positions[0], f.positions[va as usize], "frame {}", f.frame_index);
+        assert_eq!(keys.positions[1], f.positions[vb as usize], "frame {}", f.frame_index);
+        assert_eq!(keys.confidences, [1.0, 1.0]);
+    }
+}
+
+#[test]
+fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
+    // Rebuilt every 3 frames with another tessellation; moving and turning.
+    let motion = |i: usize| {
+        let t = i as f32;
+        (
+            Quat::from_rotation_y(0.035 * t) * Quat::from_rotation_x(0.01 * t),
+            Vec3::new(0.012 * t, 0.004 * t, -0.006 * t),
+        )
+    };
+    let tessellations = [(26, 34, 0.0), (23, 39, 0.11), (29, 31, 0.37), (25, 36, 0.23)];
+    let mut frames = Vec::new();
+    for i in 0..36 {
+        let segment = i / 3;
+        let (rings, sectors, phase) = tessellations[segment % tessellations.len()];
+        let (rest, triangles) = body(rings, sectors, phase);
+        let (rotation, shift) = motion(i);
+        let moved = rest.iter().map(|&p| rotation * p + shift).collect();
+        frames.push(frame(moved, triangles, i, segment as u64));
+    }
+    let (rest0, _) = body(26, 34, 0.0);
+    let (a0, b0) = (rest0[200], rest0[700]);
+    let run = track(
+        frames.clone(),
+        calibration(AnchorSpec::Vertex(200), AnchorSpec::Vertex(700)),
+    );
+    let mut worst = 0.0f32;
+    for (i, keys) in run.joints[0].pairs[0].iter().enumerate() {
+        let (rotation, shift) = motion(i);
+        for (k, p0) in [a0, b0].into_iter().enumerate() {
+            let truth = rotation * p0 + shift;
+            worst = worst.max(keys.positions[k].distance(truth));
+        }
+    }
+    // The body is 1 m tall; facets are about 4 cm: the surface itself differs
+    // between tessellations by a few mm, and the points must stay within that.
+    assert!(worst < 0.004, "worst point error {worst} m");
+}
+
+#[test]
+fn normal_aware_snapping_keeps_the_wrist_on_the_arm() {
+    // The arm's underside (normal −y) 4 mm above the torso's top (normal +y).
+    let square = |y: f32, down: bool, offset: u32| {
+        let p = vec![
+            Vec3::new(-0.1, y, -0.1),
+            Vec3::new(0.1, y, -0.1),
+            Vec3::new(0.1, y, 0.1),
+            Vec3::new(-0.1, y, 0.1),
+        ];
+        let t = if down {
+            vec![[offset, offset + 1, offset + 2], [offset, offset + 2, offset + 3]]
+        } else {
+            vec![[offset, offset + 2, offset + 1], [offset, offset + 3, offset + 2]]
+        };
+        (p, t)
+    };
+    let (mut positions, mut triangles) = square(0.0, false, 0);
+    let (arm_p, arm_t) = square(0.004, true, 4);
+    positions.extend(arm_p);
+    triangles.extend(arm_t);
+    let mesh = frame(positions, triangles, 0, 0);
+    let index = TriangleBvh::build(&mesh.positions, &mesh.triangles).unwrap();
+    let surface = Surface {
+        mesh: &mesh,
+        index: &index,
+    };
+    // The query is nearer the torso, but a wrist point faces down.
+    let query = Vec3::new(0.01, 0.001, 0.02);
+    let snap = surface
+        .snap_with_normal(query, -Vec3::Y, 0.3, 0.02)
+        .unwrap();
+    assert!((snap.point.y - 0.004).abs() < 1e-6, "snapped to {}", snap.point);
+    assert!(snap.normal_cos > 0.99);
+    // Without the normal it would have taken the torso.
+    let plain = surface.snap_with_normal(query, Vec3::ZERO, 0.3, 0.02).unwrap();
+    assert!(plain.point.y.abs() < 1e-6);
+}

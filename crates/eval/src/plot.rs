@@ -8,6 +8,9 @@ use std::sync::OnceLock;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+/// A line colour (plotters' RGB colour), for callers that do not use plotters.
+pub use plotters::style::RGBColor as Colour;
+
 use crate::error::EvalError;
 use crate::evaluate::Evaluation;
 use crate::write::write_atomic;
@@ -140,6 +143,17 @@ fn ensure_font() -> bool {
 
 /// Draws `series` as a line chart of error (mm) over frame and writes it to `path` as PNG.
 pub fn write_chart(path: &Path, title: &str, series: &[Series]) -> Result<(), EvalError> {
+    write_line_chart(path, title, ("frame", "error (mm)"), series)
+}
+
+/// Draws `series` as a line chart with these axis titles (x, y) and writes it to `path` as PNG.
+/// The y axis spans the data and 0, plus at least one unit.
+pub fn write_line_chart(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    series: &[Series],
+) -> Result<(), EvalError> {
     let fail = |what: String| EvalError::Plot {
         path: path.to_path_buf(),
         what,
@@ -149,7 +163,7 @@ pub fn write_chart(path: &Path, title: &str, series: &[Series]) -> Result<(), Ev
     }
     let (width, height) = SIZE_PX;
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
-    draw(&mut pixels, title, series).map_err(fail)?;
+    draw(&mut pixels, title, axes, series).map_err(fail)?;
 
     write_atomic(path, |out| {
         let mut encoder = png::Encoder::new(out, width, height);
@@ -163,7 +177,12 @@ pub fn write_chart(path: &Path, title: &str, series: &[Series]) -> Result<(), Ev
     })
 }
 
-fn draw(pixels: &mut [u8], title: &str, series: &[Series]) -> Result<(), String> {
+fn draw(
+    pixels: &mut [u8],
+    title: &str,
+    axes: (&str, &str),
+    series: &[Series],
+) -> Result<(), String> {
     let text = |e: &dyn std::fmt::Display| e.to_string();
     let all = series.iter().flat_map(|s| s.points.iter());
     let (x_min, x_max) = all
@@ -177,8 +196,9 @@ fn draw(pixels: &mut [u8], title: &str, series: &[Series]) -> Result<(), String>
         let x = if x_min.is_finite() { x_min } else { 0.0 };
         (x, x + 1.0)
     };
-    // At least 1 mm of axis so a zero-error chart still has a readable scale.
-    let y_max = all.map(|p| p.1).fold(1.0, f64::max) * 1.08;
+    // At least 1 unit of axis so a zero-error chart still has a readable scale.
+    let y_max = all.clone().map(|p| p.1).fold(1.0, f64::max) * 1.08;
+    let y_min = all.map(|p| p.1).fold(0.0, f64::min) * 1.08;
 
     let root = BitMapBackend::with_buffer(pixels, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| text(&e))?;
@@ -187,13 +207,13 @@ fn draw(pixels: &mut [u8], title: &str, series: &[Series]) -> Result<(), String>
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(64)
-        .build_cartesian_2d(x_min..x_max, 0.0..y_max)
+        .build_cartesian_2d(x_min..x_max, y_min..y_max)
         .map_err(|e| text(&e))?;
     chart
         .configure_mesh()
-        .x_desc("frame")
+        .x_desc(axes.0)
         .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_desc("error (mm)")
+        .y_desc(axes.1)
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17))
         .light_line_style(RGBColor(235, 235, 235))

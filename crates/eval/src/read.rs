@@ -130,7 +130,8 @@ fn read_table(
         source,
     };
     let found = reader.headers().map_err(csv_error)?;
-    if found.len() != header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
+    // Further columns after the expected ones (confidence, flags, ...) are not scored.
+    if found.len() < header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
         return Err(EvalError::Header {
             path: path.to_path_buf(),
             expected: header.join(","),

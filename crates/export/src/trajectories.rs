@@ -5,7 +5,7 @@ use serde::Serialize;
 use voltrack_core::{JointKeyframe, JointLocator, Keyframes, PairKeyframe, PairKeyframes, PairOf};
 
 /// One joint's recorded trajectory and its pairs'.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct JointTrajectory {
     /// Joint name.
     pub name: String,
@@ -13,6 +13,27 @@ pub struct JointTrajectory {
     pub keyframes: Vec<JointKeyframe>,
     /// The joint's pairs' points at every frame (one list per pair).
     pub pairs: Vec<Vec<PairKeyframe>>,
+    /// Frames whose centre was filled in by gap filling (empty: none).
+    pub filled: Vec<bool>,
+    /// Per pair, per frame, whether points `a` and `b` were filled in (empty: none).
+    pub pairs_filled: Vec<Vec<[bool; 2]>>,
+}
+
+impl JointTrajectory {
+    /// Whether the centre at frame `i` was filled in.
+    #[must_use]
+    pub fn is_filled(&self, i: usize) -> bool {
+        self.filled.get(i).copied().unwrap_or(false)
+    }
+
+    /// Whether point `side` (0 = `a`, 1 = `b`) of pair `pair` at frame `i` was filled in.
+    #[must_use]
+    pub fn is_pair_filled(&self, pair: usize, i: usize, side: usize) -> bool {
+        self.pairs_filled
+            .get(pair)
+            .and_then(|p| p.get(i))
+            .is_some_and(|f| f[side])
+    }
 }
 
 /// Every joint's trajectory, in calibration order.
@@ -35,7 +56,7 @@ impl Trajectories {
                     JointTrajectory {
                         name: joint.name.clone(),
                         keyframes: keys.0.clone(),
-                        pairs: Vec::new(),
+                        ..JointTrajectory::default()
                     },
                 )
             })
@@ -64,6 +85,16 @@ impl Trajectories {
             .iter()
             .map(|j| j.keyframes.len())
             .max()
+            .unwrap_or(0)
+    }
+
+    /// Number of frames every joint has (the shortest trajectory).
+    #[must_use]
+    pub fn common_frame_count(&self) -> usize {
+        self.joints
+            .iter()
+            .map(|j| j.keyframes.len())
+            .min()
             .unwrap_or(0)
     }
 

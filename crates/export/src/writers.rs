@@ -30,7 +30,7 @@ pub enum ExportError {
     },
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -45,18 +45,25 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// `joints.csv`: `frame,time,joint,x,y,z`, one row per frame per joint, frame-major.
+/// `joints.csv`: `frame,time,joint,x,y,z,filled`, one row per frame per joint, frame-major;
+/// `filled` is 1 where gap filling replaced the sample.
 #[must_use]
 pub fn joints_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,x,y,z\n");
+    let mut out = String::from("frame,time,joint,x,y,z,filled\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             if let Some(k) = joint.keyframes.get(i) {
                 let p = k.position;
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{}",
-                    k.frame, k.time_s, joint.name, p.x, p.y, p.z
+                    "{},{},{},{},{},{},{}",
+                    k.frame,
+                    k.time_s,
+                    joint.name,
+                    p.x,
+                    p.y,
+                    p.z,
+                    u8::from(joint.is_filled(i))
                 );
             }
         }
@@ -64,11 +71,11 @@ pub fn joints_csv(run: &Trajectories) -> String {
     out
 }
 
-/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance`; `point` is `a` or `b`
+/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance,filled`; `point` is `a` or `b`
 /// (with several pairs per joint, `a1`, `b1`, ... after the first).
 #[must_use]
 pub fn points_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,point,x,y,z,snap_distance\n");
+    let mut out = String::from("frame,time,joint,point,x,y,z,snap_distance,filled\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             for (pair_index, pair) in joint.pairs.iter().enumerate() {
@@ -82,7 +89,7 @@ pub fn points_csv(run: &Trajectories) -> String {
                     };
                     let _ = writeln!(
                         out,
-                        "{},{},{},{}{suffix},{},{},{},{}",
+                        "{},{},{},{}{suffix},{},{},{},{},{}",
                         k.frame,
                         k.time_s,
                         joint.name,
@@ -90,7 +97,8 @@ pub fn points_csv(run: &Trajectories) -> String {
                         p.x,
                         p.y,
                         p.z,
-                        k.snap_distances[s]
+                        k.snap_distances[s],
+                        u8::from(joint.is_pair_filled(pair_index, i, s))
                     );
                 }
             }
@@ -102,6 +110,21 @@ pub fn points_csv(run: &Trajectories) -> String {
 /// `trajectories.json`: per joint, per frame, the centre and each pair's points.
 pub fn trajectories_json(run: &Trajectories) -> Result<String, serde_json::Error> {
     serde_json::to_string_pretty(&run.to_json())
+}
+
+/// Writes `trajectories.json` into `dir` (created if missing).
+pub fn write_json(run: &Trajectories, dir: &Path) -> Result<PathBuf, ExportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ExportError::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let path = dir.join("trajectories.json");
+    let json = trajectories_json(run).map_err(|e| ExportError::Encode {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    write_file(&path, json.as_bytes())?;
+    Ok(path)
 }
 
 /// Writes `joints.csv`, `points.csv` and `trajectories.json` into `dir` (created if missing).

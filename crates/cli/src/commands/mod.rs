@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod demo;
 pub mod eval;
+pub mod export;
 pub mod report;
 pub mod synth;
 pub mod track;

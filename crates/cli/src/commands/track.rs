@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use voltrack::core::{StageTimings, TrackSystems};
-use voltrack::export::{Trajectories, write_all};
+use voltrack::export::Trajectories;
 use voltrack::io::{Calibration, DecodeStats, FrameSource, OpenOptions, open_sequence};
 use voltrack::{Method, TrackerBuilder};
 
@@ -54,6 +54,9 @@ pub struct TrackArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Output formats, units, filtering and gap filling.
+    #[command(flatten)]
+    pub export: super::export::ExportArgs,
 }
 
 /// Fails early, before any tracking, if `dir` cannot be written.
@@ -162,12 +165,12 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     ensure_writable(&args.out)?;
     tracing::info!("tracking {}", source.describe());
     let started = Instant::now();
-    let mut tracker = TrackerBuilder::new(source, calibration)
+    let mut tracker = TrackerBuilder::new(source, calibration.clone())
         .method(args.method.into())
         .build()?;
     let run = tracker.run_with(&BarReporter::new(args.quiet, "tracking"))?;
     let seconds = started.elapsed().as_secs_f64();
-    let written = write_all(&run, &args.out)?;
+    let written = super::export::write_outputs(&run, &calibration, &args.export, &args.out)?;
     print_summary(&run, seconds);
     print_timings(tracker.pipeline_mut().world());
     for path in written {

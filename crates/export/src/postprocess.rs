@@ -1,0 +1,103 @@
+//! Gap filling and low-pass filtering applied to recorded trajectories.
+
+use glam::Vec3;
+
+use crate::Trajectories;
+use crate::butterworth::{CutoffError, low_pass};
+use crate::gap_fill::fill_gaps;
+use crate::markers::rate_hz;
+
+/// What to do to the trajectories before they are written.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PostProcess {
+    /// Zero-lag 4th-order Butterworth low-pass at this cutoff (off when `None`).
+    pub cutoff_hz: Option<f64>,
+    /// Replace flagged frames by a cubic spline through the trusted ones.
+    pub fill_gaps: bool,
+}
+
+impl PostProcess {
+    /// Whether anything is to be done.
+    #[must_use]
+    pub fn is_noop(&self) -> bool {
+        self.cutoff_hz.is_none() && !self.fill_gaps
+    }
+
+    /// Fills gaps (first), then filters every joint centre and tracked point.
+    /// Returns how many centre samples were filled.
+    pub fn apply(&self, run: &mut Trajectories) -> Result<usize, CutoffError> {
+        let mut filled_count = 0;
+        for joint in &mut run.joints {
+            let times: Vec<f64> = joint.keyframes.iter().map(|k| k.time_s).collect();
+            if self.fill_gaps {
+                let bad: Vec<bool> = joint.keyframes.iter().map(|k| k.flagged).collect();
+                let mut positions: Vec<Vec3> = joint.keyframes.iter().map(|k| k.position).collect();
+                let filled = fill_series(&times, &mut positions, &bad);
+                for (k, p) in joint.keyframes.iter_mut().zip(positions) {
+                    k.position = p;
+                }
+                filled_count += filled.iter().filter(|&&f| f).count();
+                joint.filled = filled;
+                joint.pairs_filled = joint
+                    .pairs
+                    .iter_mut()
+                    .map(|pair| {
+                        let t: Vec<f64> = pair.iter().map(|k| k.time_s).collect();
+                        let mut sides = vec![[false; 2]; pair.len()];
+                        for s in 0..2 {
+                            let bad: Vec<bool> = pair.iter().map(|k| k.flagged[s]).collect();
+                            let mut p: Vec<Vec3> = pair.iter().map(|k| k.positions[s]).collect();
+                            let filled = fill_series(&t, &mut p, &bad);
+                            for (i, k) in pair.iter_mut().enumerate() {
+                                k.positions[s] = p[i];
+                                sides[i][s] = filled[i];
+                            }
+                        }
+                        sides
+                    })
+                    .collect();
+            }
+            if let Some(cutoff) = self.cutoff_hz {
+                let rate = rate_hz(&times);
+                let mut positions: Vec<Vec3> = joint.keyframes.iter().map(|k| k.position).collect();
+                filter_series(&mut positions, rate, cutoff)?;
+                for (k, p) in joint.keyframes.iter_mut().zip(positions) {
+                    k.position = p;
+                }
+                for pair in &mut joint.pairs {
+                    for s in 0..2 {
+                        let mut p: Vec<Vec3> = pair.iter().map(|k| k.positions[s]).collect();
+                        filter_series(&mut p, rate, cutoff)?;
+                        for (k, q) in pair.iter_mut().zip(p) {
+                            k.positions[s] = q;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(filled_count)
+    }
+}
+
+fn fill_series(times: &[f64], positions: &mut [Vec3], bad: &[bool]) -> Vec<bool> {
+    let mut filled = vec![false; positions.len()];
+    for axis in 0..3 {
+        let mut y: Vec<f64> = positions.iter().map(|p| f64::from(p[axis])).collect();
+        filled = fill_gaps(times, &mut y, bad);
+        for (p, v) in positions.iter_mut().zip(y) {
+            p[axis] = v as f32;
+        }
+    }
+    filled
+}
+
+fn filter_series(positions: &mut [Vec3], rate: f64, cutoff: f64) -> Result<(), CutoffError> {
+    for axis in 0..3 {
+        let y: Vec<f64> = positions.iter().map(|p| f64::from(p[axis])).collect();
+        let y = low_pass(&y, rate, cutoff)?;
+        for (p, v) in positions.iter_mut().zip(y) {
+            p[axis] = v as f32;
+        }
+    }
+    Ok(())
+}

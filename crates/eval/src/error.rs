@@ -203,6 +203,16 @@ pub enum EvalError {
         /// Point label for points files.
         point: Option<PointLabel>,
     },
+    /// An `angles.csv` row cannot be used.
+    #[error("{}:{line}: {what}", path.display())]
+    Angles {
+        /// The angles file.
+        path: PathBuf,
+        /// 1-based line.
+        line: u64,
+        /// What is wrong.
+        what: String,
+    },
     /// A PNG plot could not be drawn or encoded.
     #[error("{}: cannot draw plot: {what}", path.display())]
     Plot {

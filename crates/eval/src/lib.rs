@@ -19,6 +19,7 @@
 //! draws the PNG charts with a bundled font, and [`report`] runs a matrix of generated cases through a
 //! tracker and tabulates their scores.
 
+pub mod angles;
 mod error;
 mod evaluate;
 mod meta;

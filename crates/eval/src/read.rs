@@ -129,7 +129,7 @@ fn read_table(
         line: source.position().map_or(0, |p| p.line()),
         source,
     };
-    let found = reader.headers().map_err(csv_error)?;
+    let found = reader.headers().map_err(csv_error)?.clone();
     // Further columns after the expected ones (confidence, flags, ...) are not scored.
     if found.len() < header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
         return Err(EvalError::Header {
@@ -155,11 +155,11 @@ fn read_table(
             break;
         }
         let line = record.position().map_or(0, |p| p.line());
-        if record.len() != header.len() {
+        if record.len() != found.len() {
             return Err(EvalError::FieldCount {
                 path: path.to_path_buf(),
                 line,
-                expected: header.len(),
+                expected: found.len(),
                 found: record.len(),
             });
         }

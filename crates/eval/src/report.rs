@@ -227,6 +227,8 @@ pub struct CaseScore {
     pub centre_rmse_pct_height: f64,
     /// Wall-clock time of the track step, seconds.
     pub track_s: f64,
+    /// Joint-angle RMSE, where the truth and the result have `angles.csv`.
+    pub angles: crate::angles::AngleSummary,
 }
 
 impl CaseScore {
@@ -237,6 +239,7 @@ impl CaseScore {
             surface: evaluation.overall.surface,
             centre_rmse_pct_height: evaluation.pct_of_height(evaluation.overall.centre.rmse_mm),
             track_s,
+            angles: crate::angles::AngleSummary::default(),
         }
     }
 }
@@ -345,7 +348,17 @@ fn score_case(
         .map_err(|e| failure(Stage::Track, e.as_ref()))?;
     let track_s = started.elapsed().as_secs_f64();
     let evaluation = evaluate(truth_dir, result_dir).map_err(|e| failure(Stage::Evaluate, &e))?;
-    Ok(CaseScore::from_evaluation(&evaluation, track_s))
+    let mut score = CaseScore::from_evaluation(&evaluation, track_s);
+    let (truth_angles, result_angles) = (
+        truth_dir.join("truth").join(crate::angles::ANGLES_FILE),
+        result_dir.join(crate::angles::ANGLES_FILE),
+    );
+    if truth_angles.exists() && result_angles.exists() {
+        let scores = crate::angles::score_angles(&truth_angles, &result_angles)
+            .map_err(|e| failure(Stage::Evaluate, &e))?;
+        score.angles = crate::angles::AngleSummary::of(&scores);
+    }
+    Ok(score)
 }
 
 fn fresh_dir(dir: &Path) -> Result<(), EvalError> {
@@ -416,7 +429,10 @@ pub fn format_report(report: &Report) -> String {
     for h in ["rmse", "p95", "max", "growth"] {
         header.push_str(&format!("{h:>COLUMN$}"));
     }
-    header.push_str(&format!("  {:>COLUMN$}{:>COLUMN$}", "rmse %h", "track s"));
+    header.push_str(&format!(
+        "  {:>COLUMN$}{:>COLUMN$}{:>COLUMN$}{:>COLUMN$}",
+        "rmse %h", "track s", "flex °", "pron °"
+    ));
     let rule = "-".repeat(header.chars().count());
     lines.push(header);
     lines.push(rule.clone());
@@ -444,6 +460,12 @@ pub fn format_report(report: &Report) -> String {
                 line.push_str(&format!(
                     "  {:>COLUMN$.3}{:>COLUMN$.2}",
                     s.centre_rmse_pct_height, s.track_s
+                ));
+                let degrees = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2}"));
+                line.push_str(&format!(
+                    "{:>COLUMN$}{:>COLUMN$}",
+                    degrees(s.angles.flexion_rmse_deg),
+                    degrees(s.angles.pronation_rmse_deg)
                 ));
             }
             Err(f) => line.push_str(&format!("FAILED ({}): {}", f.stage.as_str(), f.message)),
@@ -485,6 +507,8 @@ pub const REPORT_HEADER: &[&str] = &[
     "surface_growth_ratio",
     "centre_rmse_pct_height",
     "track_s",
+    "flexion_rmse_deg",
+    "pronation_rmse_deg",
     "failure",
 ];
 
@@ -518,11 +542,14 @@ pub fn write_report_csv(report: &Report, path: &Path) -> Result<(), EvalError> {
                     }
                     row.push(format!("{:.6}", s.centre_rmse_pct_height));
                     row.push(format!("{:.6}", s.track_s));
+                    for v in [s.angles.flexion_rmse_deg, s.angles.pronation_rmse_deg] {
+                        row.push(v.map_or(String::new(), |v| format!("{v:.6}")));
+                    }
                     row.push(String::new());
                 }
                 Err(f) => {
                     row.push(format!("failed:{}", f.stage.as_str()));
-                    row.extend(std::iter::repeat_n(String::new(), 12));
+                    row.extend(std::iter::repeat_n(String::new(), 14));
                     row.push(f.message.clone());
                 }
             }

@@ -40,6 +40,24 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         "evaluation written"
     );
     print!("{}", voltrack_eval::table::format_table(&evaluation));
+    let truth_angles = args
+        .truth
+        .join("truth")
+        .join(voltrack_eval::angles::ANGLES_FILE);
+    let result_angles = args.result.join(voltrack_eval::angles::ANGLES_FILE);
+    if truth_angles.exists() && result_angles.exists() {
+        let scores = voltrack_eval::angles::score_angles(&truth_angles, &result_angles)?;
+        let path = out_dir.join(voltrack_eval::angles::ANGLE_SCORES_FILE);
+        voltrack_eval::angles::write_angle_scores(&scores, &path)?;
+        println!("\njoint angles (RMSE against {}):", truth_angles.display());
+        print!("{}", voltrack_eval::angles::format_angle_table(&scores));
+    } else {
+        println!(
+            "\nno joint angles scored: {} or {} is missing",
+            truth_angles.display(),
+            result_angles.display()
+        );
+    }
     Ok(())
 }
 

@@ -231,3 +231,114 @@ pub fn plot_angles(series: &[AngleSeries], times_s: &[f64], dir: &Path) -> Resul
 fn plotters_colour(r: u8, g: u8, b: u8) -> voltrack_eval::plot::Colour {
     voltrack_eval::plot::Colour(r, g, b)
 }
+
+/// Writes `truth/angles.csv` of a `voltrack synth` folder: the same angles,
+/// from the true joint centres (`truth/joints.csv`) and the true paths of the
+/// calibrated points (`truth/points.csv`), with the calibration's bones.
+pub fn write_truth_angles(synth_dir: &Path) -> Result<Option<PathBuf>> {
+    let calibration = Calibration::load(&synth_dir.join("calibration.ron"))?;
+    let run = read_truth(synth_dir, &calibration)?;
+    let skeleton = skeleton_of(&run, &calibration);
+    let input = AngleInput::from_trajectories(&run, &skeleton);
+    let series = joint_angles(&input);
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let frames: Vec<usize> = run.joints[0].keyframes.iter().map(|k| k.frame).collect();
+    let path = synth_dir.join("truth/angles.csv");
+    voltrack::io::write_atomically(
+        &path,
+        angles_csv(&series, &frames, &input.times_s).as_bytes(),
+    )?;
+    Ok(Some(path))
+}
+
+/// The calibrated joints' true trajectories, as if tracked perfectly.
+fn read_truth(dir: &Path, calibration: &Calibration) -> Result<Trajectories> {
+    use voltrack::core::{JointKeyframe, PairKeyframe};
+    use voltrack::export::JointTrajectory;
+    let rows = |name: &str| -> Result<Vec<Vec<String>>> {
+        let path = dir.join("truth").join(name);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        Ok(text
+            .lines()
+            .skip(1)
+            .filter(|l| !l.is_empty())
+            .map(|l| l.split(',').map(str::to_owned).collect())
+            .collect())
+    };
+    let number = |s: &str, file: &str| -> Result<f64> {
+        s.parse::<f64>()
+            .with_context(|| format!("truth/{file}: `{s}` is not a number"))
+    };
+    let mut joints: Vec<JointTrajectory> = calibration
+        .joints
+        .iter()
+        .map(|c| JointTrajectory {
+            name: c.name.clone(),
+            pairs: vec![Vec::new()],
+            ..JointTrajectory::default()
+        })
+        .collect();
+    for r in rows("joints.csv")? {
+        anyhow::ensure!(
+            r.len() >= 6,
+            "truth/joints.csv: a row has {} fields, not 6",
+            r.len()
+        );
+        if let Some(j) = joints.iter_mut().find(|j| j.name == r[2]) {
+            let p = [
+                number(&r[3], "joints.csv")?,
+                number(&r[4], "joints.csv")?,
+                number(&r[5], "joints.csv")?,
+            ];
+            j.keyframes.push(JointKeyframe {
+                frame: number(&r[0], "joints.csv")? as usize,
+                time_s: number(&r[1], "joints.csv")?,
+                position: glam::DVec3::from_array(p).as_vec3(),
+                confidence: 1.0,
+                flagged: false,
+                rotation: None,
+            });
+        }
+    }
+    for r in rows("points.csv")? {
+        anyhow::ensure!(
+            r.len() >= 7,
+            "truth/points.csv: a row has {} fields, not 7",
+            r.len()
+        );
+        let Some(j) = joints.iter_mut().find(|j| j.name == r[2]) else {
+            continue;
+        };
+        let side = usize::from(r[3] == "b");
+        let p = glam::DVec3::new(
+            number(&r[4], "points.csv")?,
+            number(&r[5], "points.csv")?,
+            number(&r[6], "points.csv")?,
+        )
+        .as_vec3();
+        let frame = number(&r[0], "points.csv")? as usize;
+        let pair = &mut j.pairs[0];
+        if pair.last().is_none_or(|k| k.frame != frame) {
+            pair.push(PairKeyframe {
+                frame,
+                time_s: number(&r[1], "points.csv")?,
+                positions: [p; 2],
+                snap_distances: [0.0; 2],
+                confidences: [1.0; 2],
+                flagged: [false; 2],
+            });
+        }
+        if let Some(k) = pair.last_mut() {
+            k.positions[side] = p;
+        }
+    }
+    anyhow::ensure!(
+        joints.iter().all(|j| !j.keyframes.is_empty()),
+        "{}: a calibrated joint has no row in truth/joints.csv",
+        dir.display()
+    );
+    Ok(Trajectories { joints })
+}

@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use clap::ValueEnum as _;
-use voltrack::export::write_all;
 use voltrack::io::gltf::Character;
 use voltrack::io::{Calibration, ObjSequence};
 use voltrack::{Method, TrackerBuilder};
@@ -228,6 +227,8 @@ impl CaseRunner for Runner {
                 .context(format!("generating {}", truth.slug()))
                 .into());
         }
+        super::export::write_truth_angles(truth_dir)
+            .map_err(|e| e.context(format!("true joint angles of {}", truth.slug())))?;
         eprintln!("  generated in {:.1} s", started.elapsed().as_secs_f64());
         Ok(())
     }
@@ -277,7 +278,13 @@ fn track_case(case: &CaseSpec, truth_dir: &Path, result_dir: &Path) -> Result<()
         .method(method)
         .build()?;
     let run = tracker.run_with(&BarReporter::new(false, &case.slug()))?;
-    write_all(&run, result_dir)?;
+    let calibration = Calibration::load(&truth_dir.join("calibration.ron"))?;
+    super::export::write_outputs(
+        &run,
+        &calibration,
+        &super::export::ExportArgs::default(),
+        result_dir,
+    )?;
     Ok(())
 }
 

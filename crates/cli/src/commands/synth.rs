@@ -125,6 +125,9 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     } else {
         (1000.0, " mm")
     };
+    if let Some(path) = super::export::write_truth_angles(&args.out)? {
+        println!("wrote the true joint angles to {}", path.display());
+    }
     for pair in &summary.pairs {
         println!(
             "  {:<28} vertices {:>7} {:>7}  midpoint {:.1}{unit} from the joint",

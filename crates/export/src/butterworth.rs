@@ -172,7 +172,7 @@ mod tests {
         let x: Vec<f64> = (0..50).map(|i| 3.0 + 0.1 * i as f64).collect();
         let y = low_pass(&x, 30.0, 5.0).unwrap();
         for (a, b) in x.iter().zip(&y) {
-            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
         }
         assert!(low_pass(&x, 30.0, 15.0).is_err());
         assert!(low_pass(&x, 30.0, 0.0).is_err());

@@ -245,3 +245,64 @@ fn tracks_an_alembic_archive_and_asks_for_an_object_when_it_holds_several() {
     );
     assert_fails(&two, "choose one of: /a, /b (with --object PATH)");
 }
+
+#[test]
+fn export_writes_the_chosen_formats_and_refuses_a_cutoff_above_nyquist() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seq = tmp.path().join("seq");
+    demo_sequence(&seq, 6);
+    let calibration = seq.join("calibration.ron");
+    let out = tmp.path().join("out");
+    let result = voltrack(&[
+        "track",
+        seq.to_str().unwrap(),
+        "--calibration",
+        calibration.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--export",
+        "trc,c3d,bvh,glb,abc",
+        "--units",
+        "m",
+        "--up",
+        "z",
+        "--cutoff-hz",
+        "5",
+        "--fill-gaps",
+    ]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    for ext in ["trc", "c3d", "bvh", "glb", "abc"] {
+        let file = out.join(format!("trajectories.{ext}"));
+        assert!(
+            std::fs::metadata(&file).unwrap().len() > 0,
+            "{}",
+            file.display()
+        );
+    }
+    assert!(out.join("trajectories.json").exists());
+    assert!(!out.join("joints.csv").exists(), "csv was not asked for");
+    let trc = std::fs::read_to_string(out.join("trajectories.trc")).unwrap();
+    let values: Vec<&str> = trc.lines().nth(2).unwrap().split('\t').collect();
+    assert_eq!((values[2], values[4]), ("6", "m"), "{trc}");
+
+    let refused = tmp.path().join("refused");
+    let result = voltrack(&[
+        "track",
+        seq.to_str().unwrap(),
+        "--calibration",
+        calibration.to_str().unwrap(),
+        "--out",
+        refused.to_str().unwrap(),
+        "--quiet",
+        "--cutoff-hz",
+        "20",
+    ]);
+    assert!(!result.status.success());
+    let stderr = text(&result.stderr);
+    assert!(
+        stderr.contains("cutoff 20 Hz") && stderr.contains("30"),
+        "{stderr}"
+    );
+    assert!(!refused.join("joints.csv").exists());
+}

@@ -127,11 +127,11 @@ struct Row {
 
 fn rows(csv: &str) -> Vec<Row> {
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("frame,time,joint,x,y,z"));
+    assert_eq!(lines.next(), Some("frame,time,joint,x,y,z,filled"));
     lines
         .map(|line| {
             let cells: Vec<&str> = line.split(',').collect();
-            assert_eq!(cells.len(), 6, "{line}");
+            assert_eq!(cells.len(), 7, "{line}");
             Row {
                 frame: cells[0].to_owned(),
                 time_s: cells[1].parse().unwrap(),

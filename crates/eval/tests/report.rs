@@ -212,18 +212,24 @@ fn report_table_snapshot() {
             surface: stats(9.5, 3.25),
             centre_rmse_pct_height: 1.2,
             track_s: 3.4,
+            angles: voltrack_eval::angles::AngleSummary {
+                flexion_rmse_deg: Some(2.5),
+                pronation_rmse_deg: Some(4.25),
+            },
         }),
         Ok(CaseScore {
             centre: stats(6.125, 1.1),
             surface: stats(4.0, 1.05),
             centre_rmse_pct_height: 0.4,
             track_s: 4.75,
+            angles: Default::default(),
         }),
         Ok(CaseScore {
             centre: stats(22.0, 7.0),
             surface: stats(12.0, 5.0),
             centre_rmse_pct_height: 1.1,
             track_s: 1.5,
+            angles: Default::default(),
         }),
         Err(CaseFailure {
             stage: Stage::Track,

@@ -44,6 +44,7 @@ impl PostProcess {
                     .map(|pair| {
                         let t: Vec<f64> = pair.iter().map(|k| k.time_s).collect();
                         let mut sides = vec![[false; 2]; pair.len()];
+                        #[allow(clippy::needless_range_loop)] // `s` indexes three per-side arrays
                         for s in 0..2 {
                             let bad: Vec<bool> = pair.iter().map(|k| k.flagged[s]).collect();
                             let mut p: Vec<Vec3> = pair.iter().map(|k| k.positions[s]).collect();

@@ -138,7 +138,7 @@ fn run_report_generates_once_per_truth_and_scores_each_method() {
     assert_eq!(&rows[1][4], "ok");
     assert!((rows[1][5].parse::<f64>().unwrap() - 12.0).abs() < 1e-6);
     assert_eq!(&rows[2][4], "failed:track");
-    assert_eq!(&rows[2][17], "tracker lost the hips");
+    assert_eq!(&rows[2][19], "tracker lost the hips");
 }
 
 #[test]

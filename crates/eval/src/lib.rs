@@ -7,7 +7,8 @@
 //!   joint, every frame) and `truth/points.csv` (`frame,time,joint,point,x,y,z`, the true position of each
 //!   calibrated surface point);
 //! - result folder (as `voltrack track` writes it): `joints.csv` (`frame,time,joint,x,y,z`) and
-//!   `points.csv` (`frame,time,joint,point,x,y,z,snap_distance`), `point` being `a` or `b`.
+//!   `points.csv` (`frame,time,joint,point,x,y,z,snap_distance`), `point` being `a` or `b`; further
+//!   columns after these (`filled`, confidences) are read past.
 //!
 //! Coordinates are metres; errors are reported in millimetres and as a percentage of `height_m`. Each
 //! summary ([`ErrorStats`]) holds RMSE, mean, median, 95th percentile (linear between ranks), maximum and
@@ -17,7 +18,8 @@
 //!
 //! The [`mod@write`] module writes `errors.csv`, `summary.csv` and `summary.txt` (the [`table`]), [`plot`]
 //! draws the PNG charts with a bundled font, and [`report`] runs a matrix of generated cases through a
-//! tracker and tabulates their scores.
+//! tracker and tabulates their scores. [`angles`] scores a result's `angles.csv` against the truth's
+//! `truth/angles.csv` (RMSE per joint and angle).
 
 pub mod angles;
 mod error;

@@ -200,6 +200,8 @@ fn draw(
     let y_max = all.clone().map(|p| p.1).fold(1.0, f64::max) * 1.08;
     let y_min = all.map(|p| p.1).fold(0.0, f64::min) * 1.08;
 
+    // Whole frames; seconds over a short take need a decimal.
+    let x_decimals = if x_max - x_min < 20.0 { 1 } else { 0 };
     let root = BitMapBackend::with_buffer(pixels, SIZE_PX).into_drawing_area();
     root.fill(&WHITE).map_err(|e| text(&e))?;
     let mut chart = ChartBuilder::on(&root)
@@ -212,7 +214,7 @@ fn draw(
     chart
         .configure_mesh()
         .x_desc(axes.0)
-        .x_label_formatter(&|x| format!("{x:.0}"))
+        .x_label_formatter(&|x| format!("{x:.x_decimals$}"))
         .y_desc(axes.1)
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17))

@@ -129,8 +129,8 @@ fn read_table(
         line: source.position().map_or(0, |p| p.line()),
         source,
     };
-    let found = reader.headers().map_err(csv_error)?.clone();
-    // Further columns after the expected ones (confidence, flags, ...) are not scored.
+    let found = reader.headers().map_err(csv_error)?;
+    // Later columns (a tracker's `confidence,flag`) are allowed and ignored.
     if found.len() < header.len() || found.iter().zip(header).any(|(f, h)| f != *h) {
         return Err(EvalError::Header {
             path: path.to_path_buf(),
@@ -148,6 +148,7 @@ fn read_table(
         joints: Vec::new(),
         first_frame: HashMap::new(),
     };
+    let columns = found.len();
     let mut record = csv::StringRecord::new();
     loop {
         let more = reader.read_record(&mut record).map_err(csv_error)?;
@@ -155,11 +156,11 @@ fn read_table(
             break;
         }
         let line = record.position().map_or(0, |p| p.line());
-        if record.len() != found.len() {
+        if record.len() != columns {
             return Err(EvalError::FieldCount {
                 path: path.to_path_buf(),
                 line,
-                expected: found.len(),
+                expected: columns,
                 found: record.len(),
             });
         }

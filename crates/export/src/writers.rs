@@ -45,24 +45,28 @@ pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// `joints.csv`: `frame,time,joint,x,y,z,filled`, one row per frame per joint, frame-major;
-/// `filled` is 1 where gap filling replaced the sample.
+/// `joints.csv`: `frame,time,joint,x,y,z,confidence,flag,filled`, one row per frame
+/// per joint, frame-major; `flag` is 1 where the confidence is under the
+/// run's threshold (the row is kept: flagged, never hidden); `filled` is 1
+/// where gap filling replaced the sample.
 #[must_use]
 pub fn joints_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,x,y,z,filled\n");
+    let mut out = String::from("frame,time,joint,x,y,z,confidence,flag,filled\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             if let Some(k) = joint.keyframes.get(i) {
                 let p = k.position;
                 let _ = writeln!(
                     out,
-                    "{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{}",
                     k.frame,
                     k.time_s,
                     joint.name,
                     p.x,
                     p.y,
                     p.z,
+                    k.confidence,
+                    u8::from(k.flagged),
                     u8::from(joint.is_filled(i))
                 );
             }
@@ -71,11 +75,12 @@ pub fn joints_csv(run: &Trajectories) -> String {
     out
 }
 
-/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance,filled`; `point` is `a` or `b`
-/// (with several pairs per joint, `a1`, `b1`, ... after the first).
+/// `points.csv`: `frame,time,joint,point,x,y,z,snap_distance,confidence,flag,filled`;
+/// `point` is `a` or `b` (with several pairs per joint, `a1`, `b1`, ... after the first).
 #[must_use]
 pub fn points_csv(run: &Trajectories) -> String {
-    let mut out = String::from("frame,time,joint,point,x,y,z,snap_distance,filled\n");
+    let mut out =
+        String::from("frame,time,joint,point,x,y,z,snap_distance,confidence,flag,filled\n");
     for i in 0..run.frame_count() {
         for joint in &run.joints {
             for (pair_index, pair) in joint.pairs.iter().enumerate() {
@@ -89,7 +94,7 @@ pub fn points_csv(run: &Trajectories) -> String {
                     };
                     let _ = writeln!(
                         out,
-                        "{},{},{},{}{suffix},{},{},{},{},{}",
+                        "{},{},{},{}{suffix},{},{},{},{},{},{},{}",
                         k.frame,
                         k.time_s,
                         joint.name,
@@ -98,6 +103,8 @@ pub fn points_csv(run: &Trajectories) -> String {
                         p.y,
                         p.z,
                         k.snap_distances[s],
+                        k.confidences[s],
+                        u8::from(k.flagged[s]),
                         u8::from(joint.is_pair_filled(pair_index, i, s))
                     );
                 }

@@ -127,11 +127,14 @@ struct Row {
 
 fn rows(csv: &str) -> Vec<Row> {
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("frame,time,joint,x,y,z"));
+    assert_eq!(
+        lines.next(),
+        Some("frame,time,joint,x,y,z,confidence,flag,filled")
+    );
     lines
         .map(|line| {
             let cells: Vec<&str> = line.split(',').collect();
-            assert_eq!(cells.len(), 6, "{line}");
+            assert_eq!(cells.len(), 9, "{line}");
             Row {
                 frame: cells[0].to_owned(),
                 time_s: cells[1].parse().unwrap(),

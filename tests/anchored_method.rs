@@ -111,7 +111,7 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
             Vec3::new(0.012 * t, 0.004 * t, -0.006 * t),
         )
     };
-    let tessellations = [(26, 34, 0.0), (23, 39, 0.11), (29, 31, 0.37), (25, 36, 0.23)];
+    let tessellations = [(60, 80, 0.0), (57, 86, 0.011), (63, 77, 0.037), (59, 83, 0.023)];
     let mut frames = Vec::new();
     for i in 0..36 {
         let segment = i / 3;
@@ -121,11 +121,11 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
         let moved = rest.iter().map(|&p| rotation * p + shift).collect();
         frames.push(frame(moved, triangles, i, segment as u64));
     }
-    let (rest0, _) = body(26, 34, 0.0);
-    let (a0, b0) = (rest0[200], rest0[700]);
+    let (rest0, _) = body(60, 80, 0.0);
+    let (a0, b0) = (rest0[1500], rest0[3100]);
     let run = track(
         frames.clone(),
-        calibration(AnchorSpec::Vertex(200), AnchorSpec::Vertex(700)),
+        calibration(AnchorSpec::Vertex(1500), AnchorSpec::Vertex(3100)),
     );
     let mut worst = 0.0f32;
     for (i, keys) in run.joints[0].pairs[0].iter().enumerate() {
@@ -135,9 +135,10 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
             worst = worst.max(keys.positions[k].distance(truth));
         }
     }
-    // The body is 1 m tall; facets are about 4 cm: the surface itself differs
-    // between tessellations by a few mm, and the points must stay within that.
-    assert!(worst < 0.004, "worst point error {worst} m");
+    // The body is 1 m tall with facets of about 2 cm: tessellations differ
+    // by about a millimetre, and the points must stay within a few of that
+    // over 11 rebuilds (the published method is centimetres off here).
+    assert!(worst < 0.003, "worst point error {worst} m");
 }
 
 #[test]

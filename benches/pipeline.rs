@@ -128,13 +128,7 @@ fn bench_pipeline(c: &mut Criterion) {
     });
     // The published method in the same run: the default's cost is read against it.
     group.bench_function("track_obj_prefetched_paper", |b| {
-        b.iter(|| {
-            track_with(
-                ObjSequence::open(&dir, 30.0).unwrap(),
-                &demo,
-                Method::Paper,
-            )
-        })
+        b.iter(|| track_with(ObjSequence::open(&dir, 30.0).unwrap(), &demo, Method::Paper))
     });
     group.finish();
 }

@@ -12,7 +12,8 @@ use voltrack::track::anchored::Surface;
 /// tessellated with `rings` × `sectors` quads whose seam starts at `phase`.
 fn body(rings: usize, sectors: usize, phase: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let surface = |theta: f32, phi: f32| {
-        let bump = 1.0 + 0.08 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.05 * (5.0 * theta).cos();
+        let bump =
+            1.0 + 0.08 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.05 * (5.0 * theta).cos();
         Vec3::new(
             0.25 * theta.sin() * phi.cos(),
             0.5 * theta.cos(),
@@ -95,8 +96,16 @@ fn a_deformation_without_rebuilds_carries_points_exactly() {
         calibration(AnchorSpec::Vertex(va), AnchorSpec::Vertex(vb)),
     );
     for (keys, f) in run.joints[0].pairs[0].iter().zip(&frames) {
-        assert_eq!(keys.positions[0], f.positions[va as usize], "frame {}", f.frame_index);
-        assert_eq!(keys.positions[1], f.positions[vb as usize], "frame {}", f.frame_index);
+        assert_eq!(
+            keys.positions[0], f.positions[va as usize],
+            "frame {}",
+            f.frame_index
+        );
+        assert_eq!(
+            keys.positions[1], f.positions[vb as usize],
+            "frame {}",
+            f.frame_index
+        );
         assert_eq!(keys.confidences, [1.0, 1.0]);
     }
 }
@@ -111,7 +120,12 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
             Vec3::new(0.012 * t, 0.004 * t, -0.006 * t),
         )
     };
-    let tessellations = [(60, 80, 0.0), (57, 86, 0.011), (63, 77, 0.037), (59, 83, 0.023)];
+    let tessellations = [
+        (60, 80, 0.0),
+        (57, 86, 0.011),
+        (63, 77, 0.037),
+        (59, 83, 0.023),
+    ];
     let mut frames = Vec::new();
     for i in 0..36 {
         let segment = i / 3;
@@ -152,9 +166,15 @@ fn normal_aware_snapping_keeps_the_wrist_on_the_arm() {
             Vec3::new(-0.1, y, 0.1),
         ];
         let t = if down {
-            vec![[offset, offset + 1, offset + 2], [offset, offset + 2, offset + 3]]
+            vec![
+                [offset, offset + 1, offset + 2],
+                [offset, offset + 2, offset + 3],
+            ]
         } else {
-            vec![[offset, offset + 2, offset + 1], [offset, offset + 3, offset + 2]]
+            vec![
+                [offset, offset + 2, offset + 1],
+                [offset, offset + 3, offset + 2],
+            ]
         };
         (p, t)
     };
@@ -173,9 +193,15 @@ fn normal_aware_snapping_keeps_the_wrist_on_the_arm() {
     let snap = surface
         .snap_with_normal(query, -Vec3::Y, 0.3, 0.02)
         .unwrap();
-    assert!((snap.point.y - 0.004).abs() < 1e-6, "snapped to {}", snap.point);
+    assert!(
+        (snap.point.y - 0.004).abs() < 1e-6,
+        "snapped to {}",
+        snap.point
+    );
     assert!(snap.normal_cos > 0.99);
     // Without the normal it would have taken the torso.
-    let plain = surface.snap_with_normal(query, Vec3::ZERO, 0.3, 0.02).unwrap();
+    let plain = surface
+        .snap_with_normal(query, Vec3::ZERO, 0.3, 0.02)
+        .unwrap();
     assert!(plain.point.y.abs() < 1e-6);
 }

@@ -5,6 +5,7 @@
 //! The readers live in `target/readers/` (`tests/readers/install.sh`, run by
 //! `.ci/run`); a test whose reader is missing prints `SKIPPED: ...` and returns.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -215,7 +216,8 @@ macro_rules! skip_unless {
         match $found {
             Ok(v) => v,
             Err(reason) => {
-                eprintln!("SKIPPED: {reason}");
+                // Straight to the process's stderr: libtest hides a passing test's eprintln.
+                let _ = writeln!(std::io::stderr(), "SKIPPED: {reason}");
                 return;
             }
         }
@@ -295,7 +297,8 @@ fn blender_imports_the_bvh_with_bone_heads_on_the_joints() {
 fn the_khronos_validator_finds_no_error_in_the_glb() {
     let modules = readers_dir().join("node_modules");
     if !modules.join("gltf-validator").exists() {
-        eprintln!(
+        let _ = writeln!(
+            std::io::stderr(),
             "SKIPPED: {} is missing (run tests/readers/install.sh)",
             modules.join("gltf-validator").display()
         );

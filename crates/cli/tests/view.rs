@@ -2,6 +2,7 @@
 //! calibration saved through the page's endpoint and then tracked, and the
 //! page itself driven in headless Chromium.
 
+use std::io::Write as _;
 use std::io::{BufRead as _, BufReader, Read as _, Write as _};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -144,7 +145,11 @@ fn a_calibration_saved_through_the_viewer_is_tracked() {
 }
 
 fn skipped(reason: &str) {
-    eprintln!("SKIPPED: the viewer's browser test: {reason}");
+    // Straight to the process's stderr: libtest hides a passing test's eprintln.
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED: the viewer's browser test: {reason}"
+    );
 }
 
 /// The Python of the venv `.ci/run` makes (`target/browser-venv`), or `VOLTRACK_BROWSER_PYTHON`.

@@ -160,7 +160,13 @@ fn frame_ranges(frames: &[usize]) -> String {
     let shown: Vec<String> = ranges
         .iter()
         .take(24)
-        .map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") })
+        .map(|&(a, b)| {
+            if a == b {
+                a.to_string()
+            } else {
+                format!("{a}-{b}")
+            }
+        })
         .collect();
     let more = if ranges.len() > 24 { ", ..." } else { "" };
     format!("{}{more}", shown.join(", "))

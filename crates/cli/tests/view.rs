@@ -2,7 +2,6 @@
 //! calibration saved through the page's endpoint and then tracked, and the
 //! page itself driven in headless Chromium.
 
-use std::io::Write as _;
 use std::io::{BufRead as _, BufReader, Read as _, Write as _};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};

@@ -67,4 +67,14 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+    /// A container holds several meshes and none was chosen.
+    #[error("{path}: archive: {reason}; choose one of: {candidates}", path = path.display(), candidates = candidates.join(", "))]
+    ChooseObject {
+        /// The archive.
+        path: PathBuf,
+        /// Why no mesh could be picked on its own.
+        reason: String,
+        /// The object paths to choose from.
+        candidates: Vec<String>,
+    },
 }

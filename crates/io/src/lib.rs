@@ -18,34 +18,29 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-mod alembic;
+// The folders follow the pipeline: `formats` turn files into meshes,
+// `source` is the trait they share and the checks every frame passes,
+// `sequence` lists files and decodes ahead, `stage` feeds the pipeline.
+// The calibration file and the demo generator stand beside it.
 mod atomic;
 pub mod calibration;
 pub mod demo;
 mod error;
-mod file_sequence;
-pub mod gltf;
-mod load;
-mod memory;
-pub mod obj;
-pub mod open;
-pub mod ply;
-mod prefetch;
+pub mod formats;
 pub mod sequence;
 mod source;
-mod topology;
-mod validate;
+pub mod stage;
 
-pub use alembic::{AlembicArchive, AlembicMesh, AlembicSource};
+// Paths that predate the `formats` folder.
+pub use formats::{gltf, obj, open, ply};
+
 pub use atomic::write_atomically;
 pub use calibration::{AnchorSpec, Calibration, JointCalibration};
 pub use error::IoError;
-pub use load::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};
-pub use memory::MemorySource;
-pub use obj::{ObjSequence, read_obj, write_obj};
-pub use open::{OpenOptions, SequenceFormat, detect_format, open_sequence};
-pub use ply::{PlyEncoding, PlySequence, read_ply, write_ply};
-pub use prefetch::{DecodeTime, Prefetch};
-pub use source::FrameSource;
-pub use topology::TopologyTracker;
-pub use validate::validate_frame;
+pub use formats::alembic::{AlembicArchive, AlembicMesh, AlembicSource};
+pub use formats::obj::{ObjSequence, read_obj, write_obj};
+pub use formats::open::{OpenOptions, SequenceFormat, detect_format, open_sequence};
+pub use formats::ply::{PlyEncoding, PlySequence, read_ply, write_ply};
+pub use sequence::{DecodeTime, Prefetch};
+pub use source::{FrameSource, MemorySource, TopologyTracker, validate_frame};
+pub use stage::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};

@@ -203,8 +203,13 @@ fn default_mesh_is_the_only_animated_one() {
 fn ambiguous_or_missing_mesh_errors_list_the_candidates() {
     let err = AlembicSource::open(&fixture("two_animated.abc"), None)
         .err()
-        .unwrap()
-        .to_string();
+        .unwrap();
+    // Callers (the CLI's `--object` hint) match the variant, not the text.
+    match &err {
+        IoError::ChooseObject { candidates, .. } => assert_eq!(candidates, &["/a", "/b"]),
+        other => panic!("expected ChooseObject, got {other:?}"),
+    }
+    let err = err.to_string();
     assert!(
         err.contains("two_animated.abc") && err.contains("/a") && err.contains("/b"),
         "{err}"

@@ -78,10 +78,7 @@ pub fn open_input(
         frames,
     };
     let source = open_sequence(input, &options);
-    if object.is_none()
-        && let Err(error @ voltrack::io::IoError::Alembic { .. }) = &source
-        && error.to_string().contains("choose one of")
-    {
+    if let Err(error @ voltrack::io::IoError::ChooseObject { .. }) = &source {
         bail!("{error} (with --object PATH)");
     }
     Ok(source?)

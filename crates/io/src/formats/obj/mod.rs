@@ -118,7 +118,7 @@ pub fn write_obj(path: &Path, positions: &[Vec3], triangles: &[[u32; 3]]) -> Res
     crate::atomic::write_atomically(path, obj_string(positions, triangles).as_bytes())
 }
 
-crate::file_sequence::file_sequence_type!(
+crate::sequence::files::file_sequence_type!(
     /// A folder or glob of OBJ files, one frame each, in natural order.
     ObjSequence,
     "obj",

@@ -160,7 +160,7 @@ pub fn open_sequence(input: &Path, options: &OpenOptions) -> Result<Box<dyn Fram
             options.object.as_deref(),
         )?)),
         // A skinned, animated character sampled at `fps` (one loop by default).
-        SequenceFormat::Gltf => per_file(Box::new(crate::gltf::GltfSource::open(
+        SequenceFormat::Gltf => per_file(Box::new(crate::formats::gltf::GltfSource::open(
             input,
             options.fps,
             options.frames,

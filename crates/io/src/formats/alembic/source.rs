@@ -230,23 +230,23 @@ fn choose_mesh(archive: &AlembicArchive, object: Option<&str>) -> Result<usize, 
             animated.push(i);
         }
     }
+    let choose = |reason: String, list: &[usize]| IoError::ChooseObject {
+        path: archive.path().to_owned(),
+        reason,
+        candidates: list
+            .iter()
+            .map(|&i| archive.objects()[i].path.clone())
+            .collect(),
+    };
     match animated.as_slice() {
         [only] => Ok(*only),
-        [] => Err(archive.fail(
-            "archive",
-            format!(
-                "{} PolyMeshes and none animated; choose one of: {}",
-                meshes.len(),
-                paths(&meshes)
-            ),
+        [] => Err(choose(
+            format!("{} PolyMeshes and none animated", meshes.len()),
+            &meshes,
         )),
-        _ => Err(archive.fail(
-            "archive",
-            format!(
-                "{} animated PolyMeshes; choose one of: {}",
-                animated.len(),
-                paths(&animated)
-            ),
+        _ => Err(choose(
+            format!("{} animated PolyMeshes", animated.len()),
+            &animated,
         )),
     }
 }

@@ -175,13 +175,13 @@ macro_rules! file_sequence_type {
     ($(#[$doc:meta])* $name:ident, $extension:literal, $format:literal, $read:expr) => {
         $(#[$doc])*
         #[derive(Debug)]
-        pub struct $name(crate::file_sequence::FileSequence);
+        pub struct $name(crate::sequence::files::FileSequence);
 
         impl $name {
             #[doc = concat!("Lists the frames of `input` (a folder, a glob such as `take/f_*.", $extension, "`, or one file).")]
             /// Frame `i` is at time `i / fps` seconds.
             pub fn open(input: &std::path::Path, fps: f64) -> Result<Self, crate::IoError> {
-                crate::file_sequence::FileSequence::open(input, fps, $extension, $format, $read).map(Self)
+                crate::sequence::files::FileSequence::open(input, fps, $extension, $format, $read).map(Self)
             }
 
             /// The files, in frame order.

@@ -1,8 +1,17 @@
-//! The one trait every format implements.
+//! The one trait every format implements, and what every source shares:
+//! frame checks, topology keys, and frames held in memory.
 
 use voltrack_core::MeshFrame;
 
 use crate::IoError;
+
+mod memory;
+mod topology;
+mod validate;
+
+pub use memory::MemorySource;
+pub use topology::TopologyTracker;
+pub use validate::validate_frame;
 
 /// A sequence of mesh frames, decoded one at a time.
 ///

@@ -946,7 +946,7 @@ pub fn write_ply(
     crate::atomic::write_atomically(path, &ply_bytes(positions, triangles, encoding))
 }
 
-crate::file_sequence::file_sequence_type!(
+crate::sequence::files::file_sequence_type!(
     /// A folder or glob of PLY files, one frame each, in natural order.
     PlySequence,
     "ply",

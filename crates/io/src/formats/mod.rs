@@ -1,0 +1,11 @@
+//! The readers, one folder per format, and [`open`] that picks one from an input's extensions.
+//!
+//! Every reader turns bytes into positions and triangles and, through
+//! [`FrameSource`](crate::FrameSource), into validated frames; nothing here
+//! knows about the pipeline.
+
+pub mod alembic;
+pub mod gltf;
+pub mod obj;
+pub mod open;
+pub mod ply;

@@ -17,6 +17,11 @@
 //! baseline `copy_decoded_frames` clones the decoded frames out of memory: the
 //! floor any reader pays to hand frames over.
 //!
+//! `obj_frame_parse` parses one such frame (2.2 MB of OBJ text) from memory
+//! and reports MB/s: `voltrack_1_thread` and `voltrack_all_threads` (the
+//! parser split across every core), `line_by_line` (the reader it replaced,
+//! kept in `tests/support/obj_reference.rs`) and `tobj` (`load_obj_buf`).
+//!
 //! `VOLTRACK_ALEMBIC_BENCH=path.abc` also times a real archive
 //! (`tools/alembic-fixtures/make_fixtures.py --bench DIR` writes one with the
 //! reference library) as `alembic_external`.
@@ -24,8 +29,11 @@
 //! ```text
 //! cargo bench -p voltrack-io --bench decode -- --warm-up-time 1 --measurement-time 3
 //! cargo bench -p voltrack-io --bench decode -- --warm-up-time 1 --measurement-time 3 'obj_sequence|ply_binary|alembic_archive|copy'
+//! cargo bench -p voltrack-io --bench decode -- --warm-up-time 1 --measurement-time 3 obj_frame_parse
 //! ```
 
+#[path = "../tests/support/obj_reference.rs"]
+mod obj_reference;
 #[path = "../tests/support/ogawa_writer.rs"]
 mod ogawa_writer;
 
@@ -349,5 +357,52 @@ fn external_alembic(
     });
 }
 
-criterion_group!(benches, decode);
+/// One 65k-triangle OBJ frame parsed from memory, in MB/s.
+fn obj_frame(c: &mut Criterion) {
+    let slices = slices_at(0);
+    let text =
+        voltrack_io::obj::obj_string(&sphere_positions(0, slices), &sphere_triangles(slices));
+    let bytes = text.as_bytes();
+    let expected = sphere_triangles(slices).len();
+    let path = Path::new("frame.obj");
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    eprintln!(
+        "decode: obj_frame_parse is {:.2} MB, {expected} triangles; {threads} threads",
+        bytes.len() as f64 / 1e6
+    );
+    let mut group = c.benchmark_group("obj_frame_parse");
+    group.throughput(Throughput::Bytes(bytes.len() as u64));
+    group.bench_function("voltrack_1_thread", |b| {
+        b.iter(|| {
+            let m = voltrack_io::obj::parse_obj_threads(black_box(bytes), path, 1).expect("parses");
+            assert_eq!(m.triangles.len(), expected);
+        });
+    });
+    group.bench_function("voltrack_all_threads", |b| {
+        b.iter(|| {
+            let m = voltrack_io::obj::parse_obj_threads(black_box(bytes), path, threads)
+                .expect("parses");
+            assert_eq!(m.triangles.len(), expected);
+        });
+    });
+    group.bench_function("line_by_line", |b| {
+        b.iter(|| {
+            let m = obj_reference::parse_obj_line_by_line(black_box(bytes), path).expect("parses");
+            assert_eq!(m.triangles.len(), expected);
+        });
+    });
+    group.bench_function("tobj", |b| {
+        b.iter(|| {
+            let (models, _) =
+                tobj::load_obj_buf(&mut black_box(bytes), &tobj::GPU_LOAD_OPTIONS, |_| {
+                    Err(tobj::LoadError::OpenFileFailed)
+                })
+                .expect("tobj parses");
+            assert_eq!(models[0].mesh.indices.len() / 3, expected);
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, decode, obj_frame);
 criterion_main!(benches);

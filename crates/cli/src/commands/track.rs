@@ -51,6 +51,9 @@ pub struct TrackArgs {
     /// The tracking method.
     #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
     pub method: MethodArg,
+    /// Threads that decode OBJ and PLY frames (default: one per core); results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub threads: Option<u32>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -65,17 +68,20 @@ pub fn ensure_writable(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Opens the sequence at `input` in whichever format it is.
+/// Opens the sequence at `input` in whichever format it is, decoding on
+/// `threads` threads (`None`: one per core).
 pub fn open_input(
     input: &Path,
     fps: f64,
     object: Option<&str>,
     frames: Option<usize>,
+    threads: Option<u32>,
 ) -> Result<Box<dyn FrameSource>> {
     let options = OpenOptions {
         fps,
         object: object.map(str::to_owned),
         frames,
+        threads: threads.map(|n| n as usize),
     };
     let source = open_sequence(input, &options);
     if let Err(error @ voltrack::io::IoError::ChooseObject { .. }) = &source {
@@ -149,7 +155,13 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
-    let source = open_input(&args.input, args.fps, args.object.as_deref(), args.frames)?;
+    let source = open_input(
+        &args.input,
+        args.fps,
+        args.object.as_deref(),
+        args.frames,
+        args.threads,
+    )?;
     if source.frame_count_hint().is_some_and(|n| n < 2) {
         bail!(
             "{}: the sequence has fewer than two frames; tracking needs at least two",

@@ -15,6 +15,8 @@ pub struct OpenOptions {
     pub object: Option<String>,
     /// Frames to sample from an animated glTF (default: one loop of its animation).
     pub frames: Option<usize>,
+    /// Threads that parse OBJ and PLY files (`None`: one per core); frames do not depend on it.
+    pub threads: Option<usize>,
 }
 
 impl OpenOptions {
@@ -25,6 +27,7 @@ impl OpenOptions {
             fps,
             object: None,
             frames: None,
+            threads: None,
         }
     }
 }
@@ -152,8 +155,12 @@ pub fn open_sequence(input: &Path, options: &OpenOptions) -> Result<Box<dyn Fram
         )),
     };
     match format {
-        SequenceFormat::Obj => per_file(Box::new(ObjSequence::open(input, options.fps)?)),
-        SequenceFormat::Ply => per_file(Box::new(PlySequence::open(input, options.fps)?)),
+        SequenceFormat::Obj => per_file(Box::new(
+            ObjSequence::open(input, options.fps)?.with_threads(options.threads),
+        )),
+        SequenceFormat::Ply => per_file(Box::new(
+            PlySequence::open(input, options.fps)?.with_threads(options.threads),
+        )),
         // Sample times come from the archive, so `fps` is not used.
         SequenceFormat::Alembic => Ok(Box::new(crate::AlembicSource::open(
             input,

@@ -27,8 +27,10 @@ struct ReadAhead {
 }
 
 impl ReadAhead {
-    fn new() -> Self {
-        let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    fn new(threads: Option<usize>) -> Self {
+        let workers = threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .max(1);
         let (jobs, queue) = unbounded::<Job>();
         for i in 0..workers {
             let queue = queue.clone();
@@ -69,6 +71,7 @@ pub(crate) struct FileSequence {
     format: &'static str,
     read: ReadMesh,
     read_ahead: Option<ReadAhead>,
+    threads: Option<usize>,
 }
 
 impl FileSequence {
@@ -86,8 +89,24 @@ impl FileSequence {
                 message: format!("the frame rate must be positive, not {fps}"),
             });
         }
+        let files = list_frames(input, &[extension])?;
+        let missing = crate::sequence::missing_frames(&files);
+        if let Some(first) = missing.first() {
+            tracing::warn!(
+                "{}: {} frame file{} missing from the numbering ({}{}); the frames after a gap are timed as if it were not there",
+                input.display(),
+                missing.len(),
+                if missing.len() == 1 { " is" } else { "s are" },
+                if missing.len() == 1 {
+                    first.clone()
+                } else {
+                    missing[..missing.len().min(5)].join(", ")
+                },
+                if missing.len() > 5 { ", ..." } else { "" },
+            );
+        }
         Ok(Self {
-            files: list_frames(input, &[extension])?,
+            files,
             next: 0,
             issued: 0,
             fps,
@@ -96,7 +115,14 @@ impl FileSequence {
             format,
             read,
             read_ahead: None,
+            threads: None,
         })
+    }
+
+    /// Parses on `threads` worker threads (`None`: one per core). Frames do not depend on it.
+    pub(crate) fn set_threads(&mut self, threads: Option<usize>) {
+        self.threads = threads;
+        self.read_ahead = None;
     }
 
     pub(crate) fn files(&self) -> &[PathBuf] {
@@ -106,7 +132,10 @@ impl FileSequence {
     /// The parsed geometry of frame `index` (the next in order), parsing a few
     /// files ahead on the worker threads.
     fn parse(&mut self, index: usize) -> Parsed {
-        let ahead = self.read_ahead.get_or_insert_with(ReadAhead::new);
+        let threads = self.threads;
+        let ahead = self
+            .read_ahead
+            .get_or_insert_with(|| ReadAhead::new(threads));
         while self.issued < self.files.len() && self.issued < index + ahead.depth {
             let (reply, result) = bounded(1);
             let job = (self.files[self.issued].clone(), self.read, reply);
@@ -182,6 +211,13 @@ macro_rules! file_sequence_type {
             /// Frame `i` is at time `i / fps` seconds.
             pub fn open(input: &std::path::Path, fps: f64) -> Result<Self, crate::IoError> {
                 crate::sequence::files::FileSequence::open(input, fps, $extension, $format, $read).map(Self)
+            }
+
+            /// Parses on `threads` worker threads (`None`: one per core); the frames do not depend on it.
+            #[must_use]
+            pub fn with_threads(mut self, threads: Option<usize>) -> Self {
+                self.0.set_threads(threads);
+                self
             }
 
             /// The files, in frame order.

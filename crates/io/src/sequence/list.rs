@@ -54,6 +54,56 @@ pub fn list_frames(input: &Path, extensions: &[&str]) -> Result<Vec<PathBuf>, Io
     Ok(files)
 }
 
+/// The file names missing from a numbered sequence: when every name is the same
+/// text around one run of digits (`frame_0007.obj`), the numbers between the
+/// first and the last that no file has, spelt as their neighbours are.
+#[must_use]
+pub fn missing_frames(files: &[PathBuf]) -> Vec<String> {
+    let parts: Vec<(String, String, String)> = files
+        .iter()
+        .filter_map(|f| {
+            let name = file_name(f);
+            let end = name.rfind(|c: char| c.is_ascii_digit())? + 1;
+            let start = name[..end]
+                .rfind(|c: char| !c.is_ascii_digit())
+                .map_or(0, |i| i + 1);
+            Some((
+                name[..start].to_owned(),
+                name[start..end].to_owned(),
+                name[end..].to_owned(),
+            ))
+        })
+        .collect();
+    let Some((prefix, first, suffix)) = parts.first() else {
+        return Vec::new();
+    };
+    if parts.len() != files.len() || parts.iter().any(|(p, _, s)| p != prefix || s != suffix) {
+        return Vec::new();
+    }
+    let width = first.len();
+    let padded = parts.iter().all(|(_, d, _)| d.len() == width);
+    let mut numbers: Vec<u64> = parts
+        .iter()
+        .filter_map(|(_, d, _)| d.parse().ok())
+        .collect();
+    numbers.sort_unstable();
+    let mut missing = Vec::new();
+    for pair in numbers.windows(2) {
+        for n in pair[0] + 1..pair[1] {
+            // Enough to see the pattern; a sparse numbering would name thousands.
+            if missing.len() == 100 {
+                return missing;
+            }
+            missing.push(if padded {
+                format!("{prefix}{n:0width$}{suffix}")
+            } else {
+                format!("{prefix}{n}{suffix}")
+            });
+        }
+    }
+    missing
+}
+
 fn file_name(p: &Path) -> String {
     p.file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -141,6 +191,20 @@ mod tests {
         let mut v = vec!["f_10.obj", "f_2.obj", "f_1.obj", "f_002b.obj", "g.obj"];
         v.sort_by(|a, b| natural_cmp(a, b));
         assert_eq!(v, ["f_1.obj", "f_2.obj", "f_002b.obj", "f_10.obj", "g.obj"]);
+    }
+
+    #[test]
+    fn gaps_in_a_numbered_sequence_are_named() {
+        let files = |names: &[&str]| names.iter().map(PathBuf::from).collect::<Vec<_>>();
+        assert_eq!(
+            missing_frames(&files(&["f_0001.obj", "f_0002.obj", "f_0005.obj"])),
+            ["f_0003.obj", "f_0004.obj"]
+        );
+        assert_eq!(missing_frames(&files(&["a9.ply", "a11.ply"])), ["a10.ply"]);
+        assert!(missing_frames(&files(&["f_1.obj", "f_2.obj", "f_3.obj"])).is_empty());
+        // Names that are not one numbered series say nothing.
+        assert!(missing_frames(&files(&["left_1.obj", "right_3.obj"])).is_empty());
+        assert!(missing_frames(&files(&["scan.obj", "f_3.obj"])).is_empty());
     }
 
     #[test]

@@ -6,5 +6,5 @@ pub(crate) mod files;
 mod list;
 mod prefetch;
 
-pub use list::{list_frames, natural_cmp};
+pub use list::{list_frames, missing_frames, natural_cmp};
 pub use prefetch::{DecodeTime, Prefetch};

@@ -3,7 +3,8 @@
 //! Only `v` and `f` records matter to tracking; texture coordinates, normals,
 //! groups and materials are skipped. Vertices keep their file order, so a
 //! calibration's `Vertex(i)` is the i-th `v` line, and polygons are split into
-//! triangle fans.
+//! triangle fans. The parser ([`parse_obj_threads`]) reads one buffer at
+//! memory speed and can split it across threads.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -11,6 +12,10 @@ use std::path::Path;
 use glam::Vec3;
 
 use crate::IoError;
+
+mod parse;
+
+pub use parse::{parse_obj_in_pieces, parse_obj_threads};
 
 /// Positions and triangles parsed from one OBJ file.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -21,83 +26,23 @@ pub struct ObjMesh {
     pub triangles: Vec<[u32; 3]>,
 }
 
-/// Parses OBJ text; `path` is used in errors only.
+/// Parses OBJ text on one thread; `path` is used in errors only.
 pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<ObjMesh, IoError> {
-    let mut mesh = ObjMesh::default();
-    let mut polygon: Vec<u32> = Vec::with_capacity(8);
-    for (line_index, raw) in bytes.split(|&b| b == b'\n').enumerate() {
-        let line_no = line_index + 1;
-        let err = |message: String| IoError::Parse {
-            path: path.to_owned(),
-            line: Some(line_no),
-            message,
-        };
-        let line =
-            std::str::from_utf8(raw).map_err(|_| err("the line is not valid UTF-8".into()))?;
-        let line = line.split('#').next().unwrap_or("").trim();
-        let mut fields = line.split_ascii_whitespace();
-        match fields.next() {
-            Some("v") => {
-                let mut xyz = [0.0f32; 3];
-                for (axis, slot) in ["x", "y", "z"].iter().zip(&mut xyz) {
-                    let text = fields
-                        .next()
-                        .ok_or_else(|| err(format!("vertex has no {axis} coordinate")))?;
-                    *slot = text.parse().map_err(|_| {
-                        err(format!("vertex {axis} coordinate `{text}` is not a number"))
-                    })?;
-                }
-                mesh.positions.push(Vec3::from(xyz));
-            }
-            Some("f") => {
-                polygon.clear();
-                let count = mesh.positions.len() as i64;
-                for corner in fields {
-                    let text = corner.split('/').next().unwrap_or("");
-                    let index: i64 = text
-                        .parse()
-                        .map_err(|_| err(format!("face index `{corner}` is not an integer")))?;
-                    // OBJ indices are 1-based; negative ones count back from the last vertex.
-                    let resolved = match index {
-                        i if i > 0 => i - 1,
-                        i if i < 0 => count + i,
-                        _ => {
-                            return Err(err(
-                                "face index 0 is invalid (OBJ indices start at 1)".into()
-                            ));
-                        }
-                    };
-                    if resolved < 0 || resolved >= count {
-                        return Err(err(format!(
-                            "face index {index} refers to a vertex that does not exist ({count} vertices so far)"
-                        )));
-                    }
-                    polygon.push(resolved as u32);
-                }
-                if polygon.len() < 3 {
-                    return Err(err(format!(
-                        "face has {} corners; at least 3 are needed",
-                        polygon.len()
-                    )));
-                }
-                for k in 1..polygon.len() - 1 {
-                    mesh.triangles
-                        .push([polygon[0], polygon[k], polygon[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(mesh)
+    parse_obj_threads(bytes, path, 1)
 }
 
-/// Reads one OBJ file.
+/// Reads one OBJ file on one thread.
 pub fn read_obj(path: &Path) -> Result<ObjMesh, IoError> {
+    read_obj_threads(path, 1)
+}
+
+/// Reads one OBJ file, parsing it on up to `threads` threads (the result does not depend on how many).
+pub fn read_obj_threads(path: &Path, threads: usize) -> Result<ObjMesh, IoError> {
     let bytes = std::fs::read(path).map_err(|source| IoError::Io {
         path: path.to_owned(),
         source,
     })?;
-    parse_obj(&bytes, path)
+    parse_obj_threads(&bytes, path, threads)
 }
 
 /// OBJ text for a mesh, with coordinates at full `f32` precision (they read back bit for bit).

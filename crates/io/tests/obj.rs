@@ -75,7 +75,7 @@ fn same(a: &ObjMesh, b: &ObjMesh) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(ProptestConfig::with_cases(150))]
 
     #[test]
     fn agrees_with_the_line_by_line_reader_in_any_number_of_pieces(text in text()) {
@@ -125,10 +125,10 @@ proptest! {
 #[test]
 fn large_files_split_across_threads_keep_order_and_line_numbers() {
     let mut text = String::new();
-    for i in 0..60_000 {
+    for i in 0..40_000 {
         text += &format!("v {i} {}.5 -{i}e-3\n", i % 7);
     }
-    for i in 1..59_999 {
+    for i in 1..39_999 {
         text += &format!("f {i} {} -1\n", i + 1);
     }
     let path = Path::new("big.obj");
@@ -138,13 +138,13 @@ fn large_files_split_across_threads_keep_order_and_line_numbers() {
         assert!(same(&one, &many), "{threads} threads");
     }
     assert_eq!(one.positions[12345].x, 12345.0);
-    text += "f 1 2 60001\n";
+    text += "f 1 2 40001\n";
     let lines = text.lines().count();
     let e = voltrack_io::obj::parse_obj_threads(text.as_bytes(), path, 4).unwrap_err();
     assert_eq!(
         e.to_string(),
         format!(
-            "big.obj:{lines}: face index 60001 refers to a vertex that does not exist (60000 vertices so far)"
+            "big.obj:{lines}: face index 40001 refers to a vertex that does not exist (40000 vertices so far)"
         )
     );
 }

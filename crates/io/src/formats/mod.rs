@@ -6,6 +6,7 @@
 
 pub mod alembic;
 pub mod gltf;
+mod numbers;
 pub mod obj;
 pub mod open;
 pub mod ply;

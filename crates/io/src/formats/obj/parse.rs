@@ -15,6 +15,7 @@ use glam::Vec3;
 
 use super::ObjMesh;
 use crate::IoError;
+use crate::formats::numbers::{parse_f32, parse_i64};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
 const MIN_BYTES_PER_THREAD: usize = 128 * 1024;
@@ -247,35 +248,6 @@ fn parse_vertex(rest: &[u8], positions: &mut Vec<Vec3>) -> Result<(), String> {
     Ok(())
 }
 
-/// The value `str::parse::<f32>` gives, by the fast path when it takes the whole field.
-#[inline]
-fn parse_f32(text: &[u8]) -> Option<f32> {
-    match fast_float2::parse_partial::<f32, _>(text) {
-        Ok((value, used)) if used == text.len() => Some(value),
-        _ => std::str::from_utf8(text).ok()?.parse().ok(),
-    }
-}
-
-/// The value `str::parse::<i64>` gives; plain digit runs skip the general parser.
-#[inline]
-fn parse_i64(text: &[u8]) -> Option<i64> {
-    if !text.is_empty() && text.len() <= 18 && text.iter().all(u8::is_ascii_digit) {
-        return Some(text.iter().fold(0i64, |n, &d| n * 10 + i64::from(d - b'0')));
-    }
-    if text.len() > 1
-        && text[0] == b'-'
-        && text.len() <= 19
-        && text[1..].iter().all(u8::is_ascii_digit)
-    {
-        return Some(
-            -text[1..]
-                .iter()
-                .fold(0i64, |n, &d| n * 10 + i64::from(d - b'0')),
-        );
-    }
-    std::str::from_utf8(text).ok()?.parse().ok()
-}
-
 /// The corners of one face as 0-based indices into the `count` vertices read so far.
 #[inline]
 fn parse_face(rest: &[u8], count: i64, polygon: &mut Vec<u32>) -> Result<(), String> {
@@ -323,44 +295,5 @@ mod tests {
         assert_eq!(chunks.len(), 4);
         assert_eq!(chunks.concat(), text);
         assert!(chunks[..3].iter().all(|c| c.ends_with(b"\n")));
-    }
-
-    #[test]
-    fn numbers_mean_what_the_standard_library_says() {
-        for t in [
-            "1",
-            "-0",
-            "+2.5",
-            ".5",
-            "1.",
-            "1e3",
-            "-1E-3",
-            "inf",
-            "-Infinity",
-            "NaN",
-        ] {
-            let std: f32 = t.parse().unwrap();
-            let ours = parse_f32(t.as_bytes()).unwrap();
-            assert!(
-                std.to_bits() == ours.to_bits() || std.is_nan() && ours.is_nan(),
-                "{t}"
-            );
-        }
-        for t in ["", "1e", "0x10", "1,5", "--1", "e5"] {
-            assert_eq!(parse_f32(t.as_bytes()), None, "{t}");
-        }
-        for t in [
-            "7",
-            "+7",
-            "-7",
-            "000123",
-            "9223372036854775807",
-            "-9223372036854775808",
-        ] {
-            assert_eq!(parse_i64(t.as_bytes()), t.parse().ok(), "{t}");
-        }
-        for t in ["", "-", "+", "1.0", "99999999999999999999", "1a"] {
-            assert_eq!(parse_i64(t.as_bytes()), None, "{t}");
-        }
     }
 }

@@ -29,6 +29,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use crate::IoError;
+use crate::formats::numbers::{parse_f32, parse_f64};
 
 /// How the body of a written PLY file is encoded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -593,8 +594,8 @@ impl Binary<'_> {
 
 fn parse_integer(text: &str, s: Scalar, what: &Property) -> Result<i64, String> {
     let (lo, hi) = s.integer_range();
-    match text.parse::<i64>() {
-        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+    match crate::formats::numbers::parse_i64(text.as_bytes()) {
+        Some(v) if (lo..=hi).contains(&v) => Ok(v),
         _ => Err(format!(
             "`{}` value `{text}` is not a {}",
             what.name,
@@ -625,8 +626,8 @@ impl<'a> AsciiRecord<'a> {
         let bad = || format!("`{}` value `{text}` is not a number", what.name);
         match s {
             // Parsed as f32 directly so that text written from f32 reads back bit for bit.
-            Scalar::F32 => text.parse::<f32>().map(f64::from).map_err(|_| bad()),
-            Scalar::F64 => text.parse::<f64>().map_err(|_| bad()),
+            Scalar::F32 => parse_f32(text.as_bytes()).map(f64::from).ok_or_else(bad),
+            Scalar::F64 => parse_f64(text.as_bytes()).ok_or_else(bad),
             integer => parse_integer(text, integer, what).map(|v| v as f64),
         }
     }
@@ -804,7 +805,7 @@ fn parse_ascii(
     let mut next_line = |pos: &mut usize| -> Option<(usize, &[u8])> {
         while *pos < bytes.len() {
             let rest = &bytes[*pos..];
-            let end = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+            let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
             *pos += (end + 1).min(rest.len());
             line_no += 1;
             let line = &rest[..end];

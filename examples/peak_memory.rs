@@ -1,0 +1,74 @@
+//! Peak memory of `voltrack`'s pipeline on a short and a long take.
+//!
+//! Each take is tracked in a child process of its own (this example run with
+//! `--child FRAMES`), which generates a capture-like limb (`DemoLimb`, 600
+//! triangles, rebuilt every 5 frames) one frame at a time, tracks its three
+//! joints with the default method and prints its peak resident set (`VmHWM`
+//! from `/proc/self/status`). The parent prints both and their ratio: frames
+//! are decoded a bounded number ahead and dropped once tracked, so only the
+//! trajectories grow with the take.
+//!
+//! ```text
+//! cargo run --release --example peak_memory [SHORT_FRAMES LONG_FRAMES]   # default 100 10000
+//! ```
+
+use std::process::Command;
+
+use voltrack::io::demo::DemoLimb;
+use voltrack::prelude::*;
+
+/// The peak resident set of this process, in KiB (Linux only).
+fn peak_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn child(frames: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let limb = DemoLimb {
+        frames,
+        triangles: 600,
+        remesh_every: 5,
+        ..DemoLimb::default()
+    };
+    let mut tracker = TrackerBuilder::new(limb.source(), limb.calibration()).build()?;
+    let run = tracker.run()?;
+    assert_eq!(run.frame_count(), frames);
+    println!("{}", peak_kib().ok_or("no VmHWM in /proc/self/status")?);
+    Ok(())
+}
+
+fn measure(frames: usize) -> Result<u64, Box<dyn std::error::Error>> {
+    let out = Command::new(std::env::current_exe()?)
+        .args(["--child", &frames.to_string()])
+        .output()?;
+    if !out.status.success() {
+        return Err(format!(
+            "the {frames}-frame run failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+        .into());
+    }
+    Ok(String::from_utf8(out.stdout)?.trim().parse()?)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let [flag, frames] = args.as_slice()
+        && flag == "--child"
+    {
+        return child(frames.parse()?);
+    }
+    let short = args.first().map_or(Ok(100), |a| a.parse())?;
+    let long = args.get(1).map_or(Ok(10_000), |a| a.parse())?;
+    let a = measure(short)?;
+    let b = measure(long)?;
+    println!("peak memory, {short} frames: {:.1} MiB", a as f64 / 1024.0);
+    println!("peak memory, {long} frames: {:.1} MiB", b as f64 / 1024.0);
+    println!(
+        "ratio: {:.3} ({:+.1} %)",
+        b as f64 / a as f64,
+        100.0 * (b as f64 / a as f64 - 1.0)
+    );
+    Ok(())
+}

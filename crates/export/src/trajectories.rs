@@ -5,7 +5,7 @@ use serde::Serialize;
 use voltrack_core::{JointKeyframe, JointLocator, Keyframes, PairKeyframe, PairKeyframes, PairOf};
 
 /// One joint's recorded trajectory and its pairs'.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct JointTrajectory {
     /// Joint name.
     pub name: String,
@@ -13,6 +13,27 @@ pub struct JointTrajectory {
     pub keyframes: Vec<JointKeyframe>,
     /// The joint's pairs' points at every frame (one list per pair).
     pub pairs: Vec<Vec<PairKeyframe>>,
+    /// Frames whose centre was filled in by gap filling (empty: none).
+    pub filled: Vec<bool>,
+    /// Per pair, per frame, whether points `a` and `b` were filled in (empty: none).
+    pub pairs_filled: Vec<Vec<[bool; 2]>>,
+}
+
+impl JointTrajectory {
+    /// Whether the centre at frame `i` was filled in.
+    #[must_use]
+    pub fn is_filled(&self, i: usize) -> bool {
+        self.filled.get(i).copied().unwrap_or(false)
+    }
+
+    /// Whether point `side` (0 = `a`, 1 = `b`) of pair `pair` at frame `i` was filled in.
+    #[must_use]
+    pub fn is_pair_filled(&self, pair: usize, i: usize, side: usize) -> bool {
+        self.pairs_filled
+            .get(pair)
+            .and_then(|p| p.get(i))
+            .is_some_and(|f| f[side])
+    }
 }
 
 /// Every joint's trajectory, in calibration order.
@@ -35,7 +56,7 @@ impl Trajectories {
                     JointTrajectory {
                         name: joint.name.clone(),
                         keyframes: keys.0.clone(),
-                        pairs: Vec::new(),
+                        ..JointTrajectory::default()
                     },
                 )
             })
@@ -67,6 +88,16 @@ impl Trajectories {
             .unwrap_or(0)
     }
 
+    /// Number of frames every joint has (the shortest trajectory).
+    #[must_use]
+    pub fn common_frame_count(&self) -> usize {
+        self.joints
+            .iter()
+            .map(|j| j.keyframes.len())
+            .min()
+            .unwrap_or(0)
+    }
+
     pub(crate) fn to_json(&self) -> JsonRun<'_> {
         JsonRun {
             frames: self.frame_count(),
@@ -83,6 +114,8 @@ impl Trajectories {
                             frame: k.frame,
                             time: k.time_s,
                             position: k.position.to_array(),
+                            confidence: k.confidence,
+                            flagged: k.flagged,
                             pairs: j
                                 .pairs
                                 .iter()
@@ -91,6 +124,8 @@ impl Trajectories {
                                     a: p.positions[0].to_array(),
                                     b: p.positions[1].to_array(),
                                     snap_distance: p.snap_distances,
+                                    confidence: p.confidences,
+                                    flagged: p.flagged,
                                 })
                                 .collect(),
                         })
@@ -118,6 +153,8 @@ struct JsonSample {
     frame: usize,
     time: f64,
     position: [f32; 3],
+    confidence: f32,
+    flagged: bool,
     pairs: Vec<JsonPair>,
 }
 
@@ -126,4 +163,6 @@ struct JsonPair {
     a: [f32; 3],
     b: [f32; 3],
     snap_distance: [f32; 2],
+    confidence: [f32; 2],
+    flagged: [bool; 2],
 }

@@ -12,15 +12,23 @@
 //! surface, their true positions, and the true joint centres, are known at
 //! every frame.
 //!
+//! Two options make the sequence harder in the ways real reconstructions are:
+//! [`rebuild_variation`] (each rebuild smooths its surface differently) and
+//! [`contact`] (the arms posed against the body). The truth folder also holds
+//! each true point snapped to each frame's mesh, the best a surface tracker can
+//! do.
+//!
 //! [`calibrate`] finds a calibration pair across each joint, for synthetic and
 //! real sequences alike.
 
 pub mod calibrate;
+pub mod contact;
 mod error;
 mod index;
 mod joints;
 pub mod pseudo_normals;
 mod random;
+pub mod rebuild_variation;
 pub mod remesh;
 mod segments;
 mod sequence;

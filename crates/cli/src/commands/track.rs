@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use voltrack::core::{StageTimings, TrackSystems};
-use voltrack::export::{Trajectories, write_all};
+use voltrack::export::Trajectories;
 use voltrack::io::{Calibration, DecodeStats, FrameSource, OpenOptions, open_sequence};
 use voltrack::{Method, TrackerBuilder};
 
@@ -14,6 +14,9 @@ use crate::progress::BarReporter;
 /// The tracking methods on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
+    /// The default: points anchored to the surface, carried across rebuilds by local
+    /// registration; joint centres from the calibration offset in segment frames; confidence.
+    Anchored,
     /// The published method: closest point to p = c + v + a/2, joint = pair midpoint.
     Paper,
 }
@@ -21,6 +24,7 @@ pub enum MethodArg {
 impl From<MethodArg> for Method {
     fn from(m: MethodArg) -> Self {
         match m {
+            MethodArg::Anchored => Method::Anchored,
             MethodArg::Paper => Method::Paper,
         }
     }
@@ -49,7 +53,7 @@ pub struct TrackArgs {
     #[arg(long)]
     pub frames: Option<usize>,
     /// The tracking method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Paper)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Anchored)]
     pub method: MethodArg,
     /// Threads that decode OBJ and PLY frames (default: one per core); results do not depend on it.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
@@ -57,6 +61,9 @@ pub struct TrackArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Output formats, units, filtering and gap filling.
+    #[command(flatten)]
+    pub export: super::export::ExportArgs,
 }
 
 /// Fails early, before any tracking, if `dir` cannot be written.
@@ -127,7 +134,45 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
                 joint.name
             );
         }
+        let flagged: Vec<usize> = joint
+            .keyframes
+            .iter()
+            .filter(|k| k.flagged)
+            .map(|k| k.frame)
+            .collect();
+        if !flagged.is_empty() {
+            tracing::warn!(
+                "joint `{}`: {} of {frames} frames flagged as unsure (flag = 1 in joints.csv): {}",
+                joint.name,
+                flagged.len(),
+                frame_ranges(&flagged)
+            );
+        }
     }
+}
+
+/// `3-7, 12, 40-41`: sorted frame numbers as ranges, at most a few dozen shown.
+fn frame_ranges(frames: &[usize]) -> String {
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    for &f in frames {
+        match ranges.last_mut() {
+            Some((_, end)) if *end + 1 == f => *end = f,
+            _ => ranges.push((f, f)),
+        }
+    }
+    let shown: Vec<String> = ranges
+        .iter()
+        .take(24)
+        .map(|&(a, b)| {
+            if a == b {
+                a.to_string()
+            } else {
+                format!("{a}-{b}")
+            }
+        })
+        .collect();
+    let more = if ranges.len() > 24 { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
 }
 
 /// A snap farther than this share of the tracked points' spread marks a frame as doubtful.
@@ -155,6 +200,12 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&args.calibration)?;
+    if args.method == MethodArg::Anchored && !calibration.has_parents() {
+        tracing::warn!(
+            "{}: no joint names a `parent`, so the joints have no bones: joint centres turn with their pair's axis only and bone lengths are not checked",
+            args.calibration.display()
+        );
+    }
     let source = open_input(
         &args.input,
         args.fps,
@@ -171,16 +222,24 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     ensure_writable(&args.out)?;
     tracing::info!("tracking {}", source.describe());
     let started = Instant::now();
-    let mut tracker = TrackerBuilder::new(source, calibration)
+    let mut tracker = TrackerBuilder::new(source, calibration.clone())
         .method(args.method.into())
         .build()?;
     let run = tracker.run_with(&BarReporter::new(args.quiet, "tracking"))?;
     let seconds = started.elapsed().as_secs_f64();
-    let written = write_all(&run, &args.out)?;
+    let written = super::export::write_outputs(&run, &calibration, &args.export, &args.out)?;
     print_summary(&run, seconds);
     print_timings(tracker.pipeline_mut().world());
     for path in written {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn frames_are_shown_as_ranges() {
+        assert_eq!(super::frame_ranges(&[3, 4, 5, 9, 11, 12]), "3-5, 9, 11-12");
+    }
 }

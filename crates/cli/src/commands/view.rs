@@ -52,6 +52,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
                 fps: args.fps,
                 object: args.object.clone(),
                 frames: args.frames,
+                ..OpenOptions::new(args.fps)
             };
             FrameStore::open(input, &options)?
         }

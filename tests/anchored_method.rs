@@ -1,6 +1,6 @@
 //! The anchored method's checks: exact anchoring within a topology segment,
-//! transfer across rebuilds of a rigidly moving body, and normal-aware
-//! snapping at a contact.
+//! transfer across rebuilds of a rigidly moving body, normal-aware snapping
+//! at a contact, and a point put back when its surface rides off.
 
 use glam::{Quat, Vec3};
 use voltrack::io::{AnchorSpec, Calibration, JointCalibration, MemorySource};
@@ -204,4 +204,62 @@ fn normal_aware_snapping_keeps_the_wrist_on_the_arm() {
         .snap_with_normal(query, Vec3::ZERO, 0.3, 0.02)
         .unwrap();
     assert!(plain.point.y.abs() < 1e-6);
+}
+
+#[test]
+fn a_point_whose_surface_rides_off_is_put_back_beside_its_partner() {
+    // A limb with a coincident disc of surface around point a's vertex, as
+    // when a rebuild merges the hand with the hip: from frame 3 the disc
+    // moves away from the limb 4 cm a frame, as the hip does when the arm
+    // swings off it, and a point anchored on it goes with it.
+    let (limb, limb_triangles) = body(24, 32, 0.0);
+    let at = |r: usize, s: usize| 1 + (r - 1) * 32 + s;
+    let (va, vb) = (at(12, 8), at(12, 24));
+    let near: Vec<usize> = (0..limb.len())
+        .filter(|&v| limb[v].distance(limb[va]) < 0.1)
+        .collect();
+    let disc_of = |v: usize| near.iter().position(|&n| n == v);
+    let disc_triangles: Vec<[u32; 3]> = limb_triangles
+        .iter()
+        .filter_map(|t| {
+            let m = t.map(|v| disc_of(v as usize));
+            Some([m[0]?, m[1]?, m[2]?].map(|k| (limb.len() + k) as u32))
+        })
+        .collect();
+    assert!(disc_triangles.len() >= 6);
+    let disc_a = (limb.len() + disc_of(va).unwrap()) as u32;
+    let motion = |i: usize| Quat::from_rotation_y(0.03 * i as f32);
+    let frames: Vec<MeshFrame> = (0..12usize)
+        .map(|i| {
+            let slide = Vec3::new(0.0, 0.0, 0.04 * i.saturating_sub(2) as f32);
+            let mut positions: Vec<Vec3> = limb.iter().map(|&p| motion(i) * p).collect();
+            positions.extend(near.iter().map(|&v| motion(i) * limb[v] + slide));
+            let mut triangles = limb_triangles.clone();
+            triangles.extend(&disc_triangles);
+            frame(positions, triangles, i, 1)
+        })
+        .collect();
+    let mut calibration = calibration(AnchorSpec::Vertex(disc_a), AnchorSpec::Vertex(vb as u32));
+    // A parent joint higher up tells which point of the pair left the limb.
+    let parent = JointCalibration::new(
+        "parent",
+        AnchorSpec::Vertex(at(4, 8) as u32),
+        AnchorSpec::Vertex(at(4, 24) as u32),
+    );
+    calibration.joints.insert(0, parent);
+    calibration.joints[1].parent = Some("parent".into());
+    let run = track(frames, calibration);
+    let joint = &run.joints[1];
+    let mut held = 0;
+    for (i, keys) in joint.pairs[0].iter().enumerate() {
+        let truth = motion(i) * limb[va];
+        let error = keys.positions[0].distance(truth);
+        // Facets are about 5 cm: the point is put back within one.
+        assert!(error < 0.05, "frame {i}: point a is {error} m off");
+        if keys.confidences[0] <= 0.4 {
+            held += 1;
+        }
+    }
+    // The slide is 36 cm by the end; the frames it was held on say so.
+    assert!(held >= 1, "no frame was marked as held");
 }

@@ -27,6 +27,15 @@ impl PairSide {
     /// Both sides, in output order.
     pub const BOTH: [PairSide; 2] = [PairSide::A, PairSide::B];
 
+    /// The pair's other point.
+    #[must_use]
+    pub fn other(self) -> PairSide {
+        match self {
+            PairSide::A => PairSide::B,
+            PairSide::B => PairSide::A,
+        }
+    }
+
     /// `"a"` or `"b"`, as written in the outputs.
     #[must_use]
     pub fn label(self) -> &'static str {

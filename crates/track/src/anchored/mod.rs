@@ -14,6 +14,7 @@
 
 mod confidence;
 mod history;
+mod hold;
 mod icp;
 mod snap;
 mod surface;
@@ -21,6 +22,7 @@ mod transfer;
 
 pub use confidence::{ConfidenceScale, falloff, transfer_confidence};
 pub use history::{HISTORY_FRAMES, MeshHistory, VertexAdjacency};
+pub use hold::{PairShape, lost_side, skeleton_strain};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};

@@ -5,13 +5,15 @@ use std::collections::HashMap;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 use voltrack_core::{
-    JointLocator, Mesh, MeshFrame, PairCalibration, PairOf, PairSide, Pipeline, PointPair,
-    SequenceClock, SurfaceLocation, TrackPlugin, TrackSettings, TrackSystems, TrackedPoint,
+    JointLocator, Mesh, MeshFrame, PairCalibration, PairOf, PairSide, ParentJoint, Pipeline,
+    PointPair, SequenceClock, SurfaceLocation, TrackPlugin, TrackSettings, TrackSystems,
+    TrackedPoint,
 };
 use voltrack_spatial::{SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor};
 
 use super::confidence::{ConfidenceScale, transfer_confidence};
 use super::history::MeshHistory;
+use super::hold::{HELD_CONFIDENCE, PairShape, held_offset, lost_side, neighbours_of};
 use super::surface::Surface;
 use super::transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};
 use crate::geometry::RigidMotion;
@@ -40,8 +42,8 @@ impl BodySize {
 pub struct AnchorState {
     /// Each point's patch motion over its last transfer, keyed by pair and side.
     pub last_motion: HashMap<(Entity, PairSide), RigidMotion>,
-    /// Each pair's width |b − a| on frame 0.
-    pub width: HashMap<Entity, f32>,
+    /// Each pair's shape: its frame-0 width and layout, its last sound offset.
+    pub shapes: HashMap<Entity, PairShape>,
     /// Edge lengths of each point's anchor triangle when it was anchored.
     pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
 }
@@ -51,6 +53,10 @@ pub struct AnchorState {
 /// a triangle that bridges two body parts at a contact tears apart as they
 /// separate, and a point on it would ride neither.
 const MAX_STRETCH: f32 = 1.35;
+
+/// The least change of an edge that can be a tear, as a share of the body
+/// size (about 9 mm on an adult): noise moves edges by a few millimetres.
+const TEAR_MIN_CHANGE: f32 = 0.005;
 
 fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
     let Some(&[i, j, k]) = mesh.triangles.get(at.triangle as usize) else {
@@ -69,25 +75,16 @@ fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
     ]
 }
 
-/// The largest ratio between matching edges, either way (1 when unchanged).
-fn stretch(now: &[f32; 3], then: &[f32; 3]) -> f32 {
-    now.iter()
-        .zip(then)
-        .map(|(&a, &b)| {
-            if a > 0.0 && b > 0.0 {
-                (a / b).max(b / a)
-            } else if a == b {
-                1.0
-            } else {
-                f32::INFINITY
-            }
-        })
-        .fold(1.0, f32::max)
+/// Whether an anchor triangle tore: some edge changed by more than
+/// [`MAX_STRETCH`] times its anchored length, either way, and by more than
+/// `min_change` (mesh units). The absolute part keeps vertex noise on small
+/// triangles from passing for a tear.
+fn torn(now: &[f32; 3], then: &[f32; 3], min_change: f32) -> bool {
+    now.iter().zip(then).any(|(&a, &b)| {
+        let change = (a - b).abs();
+        change > min_change && (a.min(b) <= 0.0 || a.max(b) > MAX_STRETCH * a.min(b))
+    })
 }
-
-/// Relative change of a pair's width beyond which one of its points is
-/// taken to have jumped (a limb's cross-section does not change by a quarter).
-const WIDTH_TOLERANCE: f32 = 0.25;
 
 /// Of two carried points whose distance left the pair's frame-0 width,
 /// re-carries the less confident one with its partner's motion.
@@ -100,7 +97,7 @@ fn keep_width(
 ) {
     let [a, b] = pair;
     let change = |a: &Transferred, b: &Transferred| (a.point.distance(b.point) - width).abs();
-    if width.is_nan() || width <= 0.0 || change(a, b) <= WIDTH_TOLERANCE * width {
+    if width.is_nan() || width <= 0.0 || change(a, b) <= super::hold::WIDTH_TOLERANCE * width {
         return;
     }
     let (good, bad) = if transfer_confidence(a, scale) >= transfer_confidence(b, scale) {
@@ -149,8 +146,8 @@ pub fn anchored_snap(
     mut history: ResMut<MeshHistory>,
     mut state: ResMut<AnchorState>,
     meshes: Query<(&MeshFrame, &SurfaceIndex), With<Mesh>>,
-    mut pairs: Query<(Entity, &mut PointPair, &PairCalibration, &PairOf)>,
-    joints: Query<&JointLocator>,
+    mut pairs: PairQuery<'_, '_>,
+    joints: Query<(&JointLocator, Option<&ParentJoint>)>,
 ) -> Result {
     let (mesh, SurfaceIndex(index)) = meshes.single().map_err(|_| SnapError::NoIndex)?;
     let t = clock.frames_loaded.saturating_sub(1);
@@ -160,9 +157,13 @@ pub fn anchored_snap(
     }
     let threshold = settings.confidence_threshold;
     let use_frame1 = t == 1 && !same_topology;
+    let tear_change = body.0 * TEAR_MIN_CHANGE;
     let mut jobs = Vec::new();
     for (entity, mut pair, calibration, of) in &mut pairs {
-        let joint = joints.get(of.0).map(|j| j.name.as_str()).unwrap_or("?");
+        let joint = joints
+            .get(of.0)
+            .map(|(j, _)| j.name.as_str())
+            .unwrap_or("?");
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
             let anchor = match (t, use_frame1.then_some(calibration.frame1).flatten()) {
@@ -190,7 +191,7 @@ pub fn anchored_snap(
                 state
                     .edges
                     .get(&(entity, side))
-                    .is_some_and(|&e0| stretch(&triangle_edges(mesh, l), &e0) > MAX_STRETCH)
+                    .is_some_and(|&e0| torn(&triangle_edges(mesh, l), &e0, tear_change))
             });
             match (same_topology && !stretched, point.location) {
                 (true, Some(location)) => {
@@ -211,10 +212,10 @@ pub fn anchored_snap(
         }
     }
 
+    let transfer = TransferSettings::for_body(body.0);
+    let scale = ConfidenceScale::for_body(body.0);
+    let surface = Surface { mesh, index };
     if !jobs.is_empty() {
-        let transfer = TransferSettings::for_body(body.0);
-        let scale = ConfidenceScale::for_body(body.0);
-        let surface = Surface { mesh, index };
         history.adjacency();
         let results: Vec<Option<Transferred>> = {
             let history = &*history;
@@ -235,7 +236,7 @@ pub fn anchored_snap(
         let mut results = results;
         for k in 1..jobs.len() {
             if jobs[k].pair == jobs[k - 1].pair
-                && let Some(&width) = state.width.get(&jobs[k].pair)
+                && let Some(width) = state.shapes.get(&jobs[k].pair).map(|s| s.width0)
                 && let [Some(a), Some(b)] = &mut results[k - 1..=k]
             {
                 keep_width([a, b], width, &surface, &transfer, &scale);
@@ -268,14 +269,21 @@ pub fn anchored_snap(
             }
         }
     }
-    let carried: std::collections::HashSet<(Entity, PairSide)> =
+    let mut carried: std::collections::HashSet<(Entity, PairSide)> =
         jobs.iter().map(|j| (j.pair, j.side)).collect();
-    for (entity, mut pair, _, _) in &mut pairs {
-        if t == 0 {
+    if t == 0 {
+        for (entity, pair, _, _) in &pairs {
             state
-                .width
-                .insert(entity, pair.a.current.distance(pair.b.current));
+                .shapes
+                .insert(entity, PairShape::new(pair.a.current, pair.b.current));
         }
+    }
+    {
+        for held in hold_pairs(&mut pairs, &joints, &mut state, &surface, &transfer, body.0) {
+            carried.insert(held);
+        }
+    }
+    for (entity, mut pair, _, _) in &mut pairs {
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
             if (t == 0 || use_frame1 || carried.contains(&(entity, side)))
@@ -290,6 +298,113 @@ pub fn anchored_snap(
     }
     history.push(mesh);
     Ok(())
+}
+
+type PairQuery<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static mut PointPair,
+        &'static PairCalibration,
+        &'static PairOf,
+    ),
+>;
+
+/// Each joint's points (a and b of each of its pairs), in query order.
+fn joint_points(pairs: &PairQuery<'_, '_>) -> HashMap<Entity, Vec<Vec3>> {
+    let mut out: HashMap<Entity, Vec<Vec3>> = HashMap::new();
+    for (_, pair, _, of) in pairs {
+        out.entry(of.0)
+            .or_default()
+            .extend([pair.a.current, pair.b.current]);
+    }
+    out
+}
+
+/// Checks every pair's shape (see [`super::hold`]): records the sound ones
+/// on frame 0, the first frame of tracking, and puts back the point of each
+/// unsound pair that left its limb; returns the points it moved.
+fn hold_pairs(
+    pairs: &mut PairQuery<'_, '_>,
+    joints: &Query<(&JointLocator, Option<&ParentJoint>)>,
+    state: &mut AnchorState,
+    surface: &Surface<'_>,
+    transfer: &TransferSettings,
+    body_size: f32,
+) -> Vec<(Entity, PairSide)> {
+    let points = joint_points(pairs);
+    let parents: HashMap<Entity, Entity> = points
+        .keys()
+        .filter_map(|&j| Some((j, joints.get(j).ok()?.1?.0)))
+        .collect();
+    let neighbours = neighbours_of(&parents);
+    // Strains closer than this cannot say which point left.
+    let margin = 0.003 * body_size;
+    let mut held = Vec::new();
+    for (entity, mut pair, _, of) in pairs.iter_mut() {
+        let Some(shape) = state.shapes.get_mut(&entity) else {
+            continue;
+        };
+        let (a, b) = (pair.a.current, pair.b.current);
+        let around: Vec<Vec3> = neighbours
+            .get(&of.0)
+            .into_iter()
+            .flatten()
+            .filter_map(|n| points.get(n))
+            .flatten()
+            .copied()
+            .collect();
+        if shape.is_sound(a, b) {
+            shape.set_sound(a, b, &around);
+            continue;
+        }
+        let Some(lost) = lost_side(
+            shape,
+            [a, b],
+            [pair.a.confidence, pair.b.confidence],
+            &around,
+            margin,
+        ) else {
+            // Unsound, but which point left cannot be told: say so on both.
+            for side in PairSide::BOTH {
+                let point = pair.get_mut(side);
+                point.confidence = point.confidence.min(HELD_CONFIDENCE);
+            }
+            continue;
+        };
+        let kept = lost.other();
+        let anchor = pair.get(kept).current;
+        let parent_points = parents
+            .get(&of.0)
+            .and_then(|p| points.get(p))
+            .map_or(&[][..], Vec::as_slice);
+        let offset = held_offset(shape, lost, anchor, parent_points);
+        let expected = anchor + offset;
+        // The pair is a chord across the limb: the lost point faces away from its partner.
+        let normal = offset.normalize_or_zero();
+        let Some(snap) = surface.snap_with_normal(
+            expected,
+            normal,
+            transfer.snap_min_cos,
+            transfer.snap_search,
+        ) else {
+            continue;
+        };
+        let confidence = pair.get(kept).confidence.min(HELD_CONFIDENCE);
+        let point = pair.get_mut(lost);
+        point.current = snap.point;
+        point.location = Some(snap.location);
+        point.snap_distance = snap.distance;
+        point.confidence = confidence;
+        shape.offset = pair.b.current - pair.a.current;
+        shape.sound[lost as usize] = snap.point;
+        if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
+            state.last_motion.insert((entity, lost), motion);
+        }
+        held.push((entity, lost));
+    }
+    held
 }
 
 /// Runs `f` over `jobs` on the machine's cores, results in job order (so

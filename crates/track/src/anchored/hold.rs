@@ -93,32 +93,43 @@ pub fn skeleton_strain(
         .sum()
 }
 
-/// Which point of an unsound pair left: the one whose distances to the
-/// neighbouring joints' points strained since the last sound frame, clearly
-/// more than its partner's (over twice, and by `margin`); with no
-/// neighbours, the less confident one. `None` when they cannot be told apart.
+/// Which point of an unsound pair left: the one that strained the skeleton
+/// and jolted clearly more than its partner (over twice, and by `margin`).
+/// Strain is how far its distances to the neighbouring joints' points moved
+/// since the last sound frame; jolt (`jolts`, mesh units) is the change of
+/// its velocity over the last frame, for a point that starts to ride with
+/// another body part takes that part's velocity at once, while distances to
+/// a hinge's axis miss motion about it. With neither neighbours nor a clear
+/// jolt, the less confident one. `None` when they cannot be told apart.
 #[must_use]
 pub fn lost_side(
     shape: &PairShape,
     now: [Vec3; 2],
     confidence: [f32; 2],
+    jolts: [f32; 2],
     neighbours: &[Vec3],
     margin: f32,
 ) -> Option<PairSide> {
-    if neighbours.is_empty() || neighbours.len() != shape.sound_neighbours.len() {
-        return Some(if confidence[0] < confidence[1] {
+    let known = !neighbours.is_empty() && neighbours.len() == shape.sound_neighbours.len();
+    let score = |k: usize| {
+        let strain = if known {
+            skeleton_strain(now[k], shape.sound[k], neighbours, &shape.sound_neighbours)
+        } else {
+            0.0
+        };
+        strain + jolts[k]
+    };
+    let (score_a, score_b) = (score(0), score(1));
+    if score_a > 2.0 * score_b + margin {
+        Some(PairSide::A)
+    } else if score_b > 2.0 * score_a + margin {
+        Some(PairSide::B)
+    } else if !known {
+        Some(if confidence[0] < confidence[1] {
             PairSide::A
         } else {
             PairSide::B
-        });
-    }
-    let strain =
-        |k: usize| skeleton_strain(now[k], shape.sound[k], neighbours, &shape.sound_neighbours);
-    let (strain_a, strain_b) = (strain(0), strain(1));
-    if strain_a > 2.0 * strain_b + margin {
-        Some(PairSide::A)
-    } else if strain_b > 2.0 * strain_a + margin {
-        Some(PairSide::B)
+        })
     } else {
         None
     }
@@ -205,17 +216,20 @@ mod tests {
         shape.set_sound(shape.sound[0], shape.sound[1], &elbow);
         let now = [Vec3::new(-0.2, -0.1, 0.0), Vec3::new(0.03, -0.25, 0.0)];
         assert_eq!(
-            lost_side(&shape, now, [1.0, 1.0], &elbow, 0.005),
+            lost_side(&shape, now, [1.0, 1.0], [0.0, 0.0], &elbow, 0.005),
             Some(PairSide::A)
         );
         let now = [Vec3::new(-0.03, -0.25, 0.0), Vec3::new(0.2, -0.1, 0.0)];
         assert_eq!(
-            lost_side(&shape, now, [1.0, 1.0], &elbow, 0.005),
+            lost_side(&shape, now, [1.0, 1.0], [0.0, 0.0], &elbow, 0.005),
             Some(PairSide::B)
         );
         // Both equally strained: undecided.
         let now = [Vec3::new(-0.03, -0.3, 0.0), Vec3::new(0.03, -0.3, 0.0)];
-        assert_eq!(lost_side(&shape, now, [1.0, 1.0], &elbow, 0.005), None);
+        assert_eq!(
+            lost_side(&shape, now, [1.0, 1.0], [0.0, 0.0], &elbow, 0.005),
+            None
+        );
     }
 
     #[test]
@@ -237,10 +251,36 @@ mod tests {
     }
 
     #[test]
+    fn a_point_that_jolts_is_the_lost_one_when_distances_cannot_tell() {
+        // Point a swung about the elbow pair's axis (x): distances to the
+        // elbow points are kept, but it took another body part's velocity.
+        let elbow = [Vec3::new(-0.04, 0.0, 0.0), Vec3::new(0.04, 0.0, 0.0)];
+        let mut shape = PairShape::new(Vec3::new(-0.03, -0.25, 0.0), Vec3::new(0.03, -0.25, 0.0));
+        shape.set_sound(shape.sound[0], shape.sound[1], &elbow);
+        let turned = glam::Quat::from_rotation_x(0.1) * shape.sound[0];
+        let now = [turned, shape.sound[1]];
+        assert_eq!(
+            lost_side(&shape, now, [1.0, 1.0], [0.0, 0.0], &elbow, 0.005),
+            None
+        );
+        assert_eq!(
+            lost_side(&shape, now, [1.0, 1.0], [0.025, 0.004], &elbow, 0.005),
+            Some(PairSide::A)
+        );
+    }
+
+    #[test]
     fn without_neighbours_the_less_confident_point_is_the_lost_one() {
         let shape = PairShape::new(Vec3::ZERO, Vec3::X);
         assert_eq!(
-            lost_side(&shape, [Vec3::ZERO, Vec3::X * 3.0], [0.9, 0.2], &[], 0.0),
+            lost_side(
+                &shape,
+                [Vec3::ZERO, Vec3::X * 3.0],
+                [0.9, 0.2],
+                [0.0, 0.0],
+                &[],
+                0.0
+            ),
             Some(PairSide::B)
         );
     }

@@ -44,6 +44,8 @@ pub struct AnchorState {
     pub last_motion: HashMap<(Entity, PairSide), RigidMotion>,
     /// Each pair's shape: its frame-0 width and layout, its last sound offset.
     pub shapes: HashMap<Entity, PairShape>,
+    /// Each point's velocity over the previous frame (mesh units a frame).
+    pub velocity: HashMap<(Entity, PairSide), Vec3>,
     /// Edge lengths of each point's anchor triangle when it was anchored.
     pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
 }
@@ -294,6 +296,12 @@ pub fn anchored_snap(
                     .insert((entity, side), triangle_edges(mesh, location));
             }
             point.flagged = point.confidence < threshold;
+            let velocity = if t == 0 {
+                Vec3::ZERO
+            } else {
+                point.current - point.previous
+            };
+            state.velocity.insert((entity, side), velocity);
         }
     }
     history.push(mesh);
@@ -359,10 +367,18 @@ fn hold_pairs(
             shape.set_sound(a, b, &around);
             continue;
         }
+        let jolt = |side: PairSide| {
+            let point = pair.get(side);
+            state
+                .velocity
+                .get(&(entity, side))
+                .map_or(0.0, |&v| (point.current - point.previous - v).length())
+        };
         let Some(lost) = lost_side(
             shape,
             [a, b],
             [pair.a.confidence, pair.b.confidence],
+            [jolt(PairSide::A), jolt(PairSide::B)],
             &around,
             margin,
         ) else {

@@ -28,6 +28,9 @@ pub struct TransferSettings {
     /// Frames of the old segment averaged (rigidly aligned) to take noise
     /// off the point's last position before carrying it.
     pub denoise_frames: usize,
+    /// Radius of the coarse patch fitted first when the old segment has a
+    /// single frame, as a multiple of `patch_radius` (1 or less: none).
+    pub coarse_patch_factor: f32,
 }
 
 impl TransferSettings {
@@ -52,6 +55,7 @@ impl TransferSettings {
             snap_min_cos: 0.3,
             snap_search: 0.015 * s,
             denoise_frames: 3,
+            coarse_patch_factor: 2.0,
         }
     }
 }
@@ -230,28 +234,73 @@ pub fn transfer_point(
         .iter()
         .map(|&v| vertex_normal(newest, old.adjacency, v))
         .collect();
-    let register = |prediction: &RigidMotion| -> (RigidMotion, IcpFit) {
-        let source: Vec<(Vec3, Vec3)> = now
+    let register = |points: &[Vec3],
+                    normals: &[Vec3],
+                    icp: &IcpSettings,
+                    prediction: &RigidMotion|
+     -> (RigidMotion, IcpFit) {
+        let source: Vec<(Vec3, Vec3)> = points
             .iter()
-            .zip(&normals)
+            .zip(normals)
             .filter(|(_, n)| **n != Vec3::ZERO)
             .map(|(&p, &n)| (prediction.apply(p), prediction.rotate(n)))
             .collect();
         let centre = prediction.apply(start);
-        let mut fit = fit_patch(&source, centre, surface, &settings.icp);
+        let mut fit = fit_patch(&source, centre, surface, icp);
         // A fit that ran off (onto the other arm, the torso) is worse than the
         // prediction: keep the prediction and let the confidence say so.
-        if fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate
-            || fit.inlier_share < 0.25
-        {
+        if fit.motion.apply(centre).distance(centre) > icp.initial_gate || fit.inlier_share < 0.25 {
             fit.motion = RigidMotion::IDENTITY;
             fit.inlier_share = fit.inlier_share.min(0.2);
         }
         (fit.motion.after(prediction), fit)
     };
+    // A limb is nearly a cylinder: the small patch cannot see sliding along
+    // it or turning about it, and there the prediction stands. A larger
+    // patch reaches the limb's changes of shape (a joint, the hand) and sees
+    // those motions, coarsely: fitted first, it is the small patch's prediction.
+    // Only without per-vertex history (a rebuild every frame): with it, the
+    // history predicts those motions better than a patch that is not rigid.
+    let coarse = (linear.is_none() && settings.coarse_patch_factor > 1.0).then(|| {
+        let coarse_factor = settings.coarse_patch_factor;
+        let radius = settings.patch_radius * coarse_factor;
+        let gathered = old.adjacency.patch(
+            newest,
+            &seeds,
+            p1,
+            radius,
+            settings.patch_points * 12 * (coarse_factor * coarse_factor).ceil() as usize,
+        );
+        let stride = gathered
+            .len()
+            .div_ceil(settings.patch_points.max(1) * 2)
+            .max(1);
+        let vertices: Vec<u32> = gathered.iter().step_by(stride).copied().collect();
+        let points: Vec<Vec3> = vertices.iter().map(|&v| newest[v as usize]).collect();
+        let normals: Vec<Vec3> = vertices
+            .iter()
+            .map(|&v| vertex_normal(newest, old.adjacency, v))
+            .collect();
+        let icp = IcpSettings {
+            lever: radius,
+            ..settings.icp
+        };
+        (points, normals, icp)
+    });
     let mut best: Option<(RigidMotion, IcpFit)> = None;
     for prediction in &predictions {
-        let (motion, fit) = register(prediction);
+        let prediction = match &coarse {
+            Some((points, normals, icp)) => {
+                let (motion, fit) = register(points, normals, icp, prediction);
+                if fit.inlier_share >= 0.5 {
+                    motion
+                } else {
+                    *prediction
+                }
+            }
+            None => *prediction,
+        };
+        let (motion, fit) = register(&now, &normals, &settings.icp, &prediction);
         let good = fit.inlier_share >= 0.5;
         if best.is_none_or(|(_, b)| fit.inlier_share > b.inlier_share) {
             best = Some((motion, fit));

@@ -9,12 +9,16 @@
 //!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
 //!   gated by distance and normal, damped towards the prediction), carries
 //!   the point through, snaps it with its normal and re-anchors it.
+//! - Each pair is held to its shape ([`hold`]): a point whose pair's width
+//!   jumps, and which strains the skeleton and jolts more than its partner,
+//!   rode off with another body part; it is put back beside its partner
+//!   and flagged.
 //! - Every carried point gets a confidence from its snap distance,
 //!   registration residual, inlier share and normal agreement.
 
 mod confidence;
 mod history;
-mod hold;
+pub mod hold;
 mod icp;
 mod snap;
 mod surface;

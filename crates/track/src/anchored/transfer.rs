@@ -312,3 +312,88 @@ pub fn transfer_point(
     let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
     carry_with(motion, start, n1, fit, surface, settings)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrack_core::{MeshFrame, TopologyKey};
+    use voltrack_spatial::TriangleBvh;
+
+    /// An open tube along y of radius 5 cm with a bulge (a joint) at
+    /// y = 16 cm, from y = −0.3 to 0.3, as `rings` × `sectors` quads.
+    fn limb(rings: usize, sectors: usize, phase: f32, shift_y: f32) -> MeshFrame {
+        let radius = |y: f32| 0.05 + 0.03 * (-((y - 0.16) / 0.025).powi(2)).exp();
+        let mut positions = Vec::new();
+        for r in 0..=rings {
+            let y = -0.3 + 0.6 * r as f32 / rings as f32;
+            for s in 0..sectors {
+                let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
+                positions.push(Vec3::new(
+                    radius(y) * phi.cos(),
+                    y + shift_y,
+                    radius(y) * phi.sin(),
+                ));
+            }
+        }
+        let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
+        let mut triangles = Vec::new();
+        for r in 0..rings {
+            for s in 0..sectors {
+                triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
+                triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
+            }
+        }
+        MeshFrame {
+            positions,
+            triangles,
+            topology: TopologyKey(rings as u64),
+            frame_index: 0,
+            time_s: 0.0,
+            origin: "limb".into(),
+        }
+    }
+
+    #[test]
+    fn a_coarse_patch_sees_a_slide_along_the_limb_the_small_one_cannot() {
+        // A rebuild every frame: one old frame, so no per-vertex history.
+        let old = limb(120, 64, 0.0, 0.0);
+        let new = limb(113, 61, 0.031, 0.012);
+        let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+        let frames = [old.positions.as_slice()];
+        let segment = OldSegment {
+            frames: &frames,
+            triangles: &old.triangles,
+            adjacency: &adjacency,
+        };
+        let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+        let surface = Surface {
+            mesh: &new,
+            index: &index,
+        };
+        // A point on the plain tube, away from the bulge.
+        let location = SurfaceLocation {
+            triangle: (60 * 64 * 2) as u32,
+            barycentric: Vec3::new(1.0, 0.0, 0.0),
+        };
+        let start = evaluate(&old.positions, &old.triangles, location).unwrap();
+        let truth = start + Vec3::new(0.0, 0.012, 0.0);
+        let error = |coarse_patch_factor: f32| {
+            let settings = TransferSettings {
+                coarse_patch_factor,
+                ..TransferSettings::for_body(1.75)
+            };
+            let moved = transfer_point(&segment, location, None, &surface, &settings).unwrap();
+            moved.point.distance(truth)
+        };
+        let (small, coarse) = (error(1.0), error(2.0));
+        // The small patch sees a cylinder and keeps its prediction (no
+        // motion); the coarse one reaches the bulge and recovers at least
+        // half of the 12 mm slide in one rebuild (the rest is damped towards
+        // the prediction, as a weakly seen direction is).
+        assert!(small > 0.011, "small patch error {small}");
+        assert!(
+            coarse < 0.55 * small,
+            "coarse patch error {coarse}, small {small}"
+        );
+    }
+}

@@ -54,7 +54,7 @@ struct Pose {
     confidence: f32,
 }
 
-/// The Centroid stage of the anchored method (see the [module docs](self)).
+/// The Centroid stage of the anchored method: the frame-0 offset carried in the segment frame.
 pub fn offset_centroid(
     clock: Res<SequenceClock>,
     settings: Res<TrackSettings>,

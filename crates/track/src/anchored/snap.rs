@@ -13,7 +13,9 @@ use voltrack_spatial::{SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor};
 
 use super::confidence::{ConfidenceScale, transfer_confidence};
 use super::history::MeshHistory;
-use super::hold::{HELD_CONFIDENCE, PairShape, held_offset, lost_side, neighbours_of};
+use super::hold::{
+    HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
+};
 use super::surface::Surface;
 use super::transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};
 use crate::geometry::RigidMotion;
@@ -99,7 +101,7 @@ fn keep_width(
 ) {
     let [a, b] = pair;
     let change = |a: &Transferred, b: &Transferred| (a.point.distance(b.point) - width).abs();
-    if width.is_nan() || width <= 0.0 || change(a, b) <= super::hold::WIDTH_TOLERANCE * width {
+    if width.is_nan() || width <= 0.0 || change(a, b) <= WIDTH_TOLERANCE * width {
         return;
     }
     let (good, bad) = if transfer_confidence(a, scale) >= transfer_confidence(b, scale) {
@@ -399,12 +401,21 @@ fn hold_pairs(
         let expected = anchor + offset;
         // The pair is a chord across the limb: the lost point faces away from its partner.
         let normal = offset.normalize_or_zero();
-        let Some(snap) = surface.snap_with_normal(
-            expected,
-            normal,
-            transfer.snap_min_cos,
-            transfer.snap_search,
-        ) else {
+        let snap = surface
+            .snap_with_normal(
+                expected,
+                normal,
+                transfer.snap_min_cos,
+                transfer.snap_search,
+            )
+            // No surface where the partner says the point is: the limb is
+            // not there either, and moving the point would only make it worse.
+            .filter(|snap| snap.distance <= WIDTH_TOLERANCE * shape.width0);
+        let Some(snap) = snap else {
+            for side in PairSide::BOTH {
+                let point = pair.get_mut(side);
+                point.confidence = point.confidence.min(HELD_CONFIDENCE);
+            }
             continue;
         };
         let confidence = pair.get(kept).confidence.min(HELD_CONFIDENCE);
@@ -413,8 +424,9 @@ fn hold_pairs(
         point.location = Some(snap.location);
         point.snap_distance = snap.distance;
         point.confidence = confidence;
-        shape.offset = pair.b.current - pair.a.current;
-        shape.sound[lost as usize] = snap.point;
+        // The offset as turned, not as snapped: a snap's error must not feed
+        // the next frame's offset.
+        shape.offset = if lost == PairSide::B { offset } else { -offset };
         if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
             state.last_motion.insert((entity, lost), motion);
         }

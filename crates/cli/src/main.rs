@@ -57,7 +57,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose);
     let result = match &cli.command {
-        Command::Track(args) => commands::track::run(args),
+        Command::Track(args) => commands::batch::run(args),
         Command::Demo(args) => commands::demo::run(args),
         Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Synth(args) => commands::synth::run(args),

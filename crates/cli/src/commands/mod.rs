@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod batch;
 pub mod calibrate;
 pub mod demo;
 pub mod eval;

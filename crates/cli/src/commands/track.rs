@@ -31,15 +31,21 @@ impl From<MethodArg> for Method {
 }
 
 /// Arguments of `voltrack track`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args, Debug, Clone)]
 pub struct TrackArgs {
     /// The sequence: a folder of OBJ or PLY frames, a glob (`take/f_*.obj`),
     /// an Alembic archive (`take.abc`) or an animated glTF (`.glb`, `.gltf`).
     pub input: PathBuf,
-    /// The calibration file (RON): the vertex pair around each joint.
+    /// Further takes, tracked one after another: `--out` is then a parent
+    /// folder with one result folder per take, named after the take.
+    #[arg(value_name = "MORE_INPUTS")]
+    pub more_inputs: Vec<PathBuf>,
+    /// The calibration file (RON): the vertex pair around each joint
+    /// (default: `calibration.ron` in the take's folder).
     #[arg(long, short)]
-    pub calibration: PathBuf,
-    /// Where to write joints.csv, points.csv and trajectories.json.
+    pub calibration: Option<PathBuf>,
+    /// Where to write joints.csv, points.csv and trajectories.json
+    /// (with several inputs: the folder that holds one result folder per take).
     #[arg(long, short)]
     pub out: PathBuf,
     /// Frames per second of a file sequence (frame i is at i / fps seconds);
@@ -64,6 +70,28 @@ pub struct TrackArgs {
     /// Output formats, units, filtering and gap filling.
     #[command(flatten)]
     pub export: super::export::ExportArgs,
+    /// The progress bar's label (a batch names the take).
+    #[arg(skip)]
+    pub progress_label: Option<String>,
+}
+
+impl TrackArgs {
+    /// `--calibration`, or else `calibration.ron` in the take's folder (the
+    /// input folder itself, or the folder that holds the input file or glob).
+    pub fn calibration_path(&self) -> Result<PathBuf> {
+        if let Some(path) = &self.calibration {
+            return Ok(path.clone());
+        }
+        let path = super::batch::take_folder(&self.input).join("calibration.ron");
+        if !path.is_file() {
+            bail!(
+                "{}: no --calibration given and there is no {}",
+                self.input.display(),
+                path.display()
+            );
+        }
+        Ok(path)
+    }
 }
 
 /// Fails early, before any tracking, if `dir` cannot be written.
@@ -254,11 +282,12 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
-    let calibration = Calibration::load(&args.calibration)?;
+    let calibration_path = args.calibration_path()?;
+    let calibration = Calibration::load(&calibration_path)?;
     if args.method == MethodArg::Anchored && !calibration.has_parents() {
         tracing::warn!(
             "{}: no joint names a `parent`, so the joints have no bones: joint centres turn with their pair's axis only and bone lengths are not checked",
-            args.calibration.display()
+            calibration_path.display()
         );
     }
     let source = open_input(
@@ -280,7 +309,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let mut tracker = TrackerBuilder::new(source, calibration.clone())
         .method(args.method.into())
         .build()?;
-    let run = tracker.run_with(&BarReporter::new(args.quiet, "tracking"))?;
+    let run = tracker.run_with(&BarReporter::new(
+        args.quiet,
+        args.progress_label.as_deref().unwrap_or("tracking"),
+    ))?;
     let seconds = started.elapsed().as_secs_f64();
     let written = super::export::write_outputs(&run, &calibration, &args.export, &args.out)?;
     print_summary(&run, seconds);

@@ -2,7 +2,7 @@
 
 pub mod tracker;
 
-pub use tracker::{Method, Tracker, TrackerBuilder};
+pub use tracker::{Method, RunError, Tracker, TrackerBuilder};
 pub use voltrack_core as core;
 pub use voltrack_export as export;
 pub use voltrack_io as io;

@@ -4,7 +4,7 @@
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::ScheduleSystem;
 use voltrack_core::{Pipeline, PipelineError, Reporter, TrackPlugin, TrackSettings, TrackSystems};
-use voltrack_export::{KeyframePlugin, Trajectories};
+use voltrack_export::{KeyframePlugin, KeyframeSpill, SpillError, SpilledRun, Trajectories};
 use voltrack_io::{Calibration, FrameSource, LoadPlugin};
 use voltrack_spatial::{BvhIndexPlugin, ClosestPointSnapPlugin};
 use voltrack_track::{
@@ -202,6 +202,20 @@ impl TrackerBuilder {
     }
 }
 
+/// A spilled run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A stage failed.
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
+    /// The keyframe file could not be written or read.
+    #[error(transparent)]
+    Spill(#[from] SpillError),
+    /// A stage removed the [`KeyframeSpill`] resource during the run.
+    #[error("the KeyframeSpill resource was removed during the run")]
+    SpillRemoved,
+}
+
 /// A pipeline ready to run over its whole sequence.
 pub struct Tracker {
     pipeline: Pipeline,
@@ -217,6 +231,36 @@ impl Tracker {
     pub fn run_with(&mut self, reporter: &dyn Reporter) -> Result<Trajectories, PipelineError> {
         self.pipeline.run_with(reporter)?;
         Ok(Trajectories::from_world(self.pipeline.world_mut()))
+    }
+
+    /// Runs every frame with the Keyframe stage writing to `spill` instead of
+    /// memory, so a take of any length runs in the same memory; returns the
+    /// file to stream the outputs from (see [`voltrack_export::spill`]).
+    ///
+    /// ```
+    /// use voltrack::io::demo::DemoLimb;
+    /// use voltrack::export::KeyframeSpill;
+    /// use voltrack::TrackerBuilder;
+    ///
+    /// let limb = DemoLimb { frames: 4, triangles: 300, ..DemoLimb::default() };
+    /// let mut tracker = TrackerBuilder::new(limb.source(), limb.calibration()).build()?;
+    /// let spill = KeyframeSpill::new(tempfile::tempfile()?, "a temporary file");
+    /// let run = tracker.run_spilled_with(&(), spill)?;
+    /// assert_eq!(run.frame_count(), 4);
+    /// assert_eq!(run.joint(1)?.name, "elbow");
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn run_spilled_with(
+        &mut self,
+        reporter: &dyn Reporter,
+        spill: KeyframeSpill,
+    ) -> Result<SpilledRun, RunError> {
+        self.pipeline.world_mut().insert_resource(spill);
+        let ran = self.pipeline.run_with(reporter);
+        let spill = self.pipeline.world_mut().remove_resource::<KeyframeSpill>();
+        ran?;
+        let spill = spill.ok_or(RunError::SpillRemoved)?;
+        Ok(spill.finish()?)
     }
 
     /// The pipeline, to step it yourself or inspect the world.

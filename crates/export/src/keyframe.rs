@@ -1,10 +1,13 @@
-//! The Keyframe stage: every joint and every tracked point, every frame.
+//! The Keyframe stage: every joint and every tracked point, every frame,
+//! in memory or, with a [`KeyframeSpill`] in the world, to a file.
 
 use bevy_ecs::prelude::*;
 use voltrack_core::{
-    JointKeyframe, JointLocator, Keyframes, PairKeyframe, PairKeyframes, Pipeline, PointPair,
-    SequenceClock, TrackPlugin, TrackSystems,
+    JointKeyframe, JointLocator, Keyframes, PairKeyframe, PairKeyframes, PairOf, Pipeline,
+    PointPair, SequenceClock, TrackPlugin, TrackSystems,
 };
+
+use crate::KeyframeSpill;
 
 /// Appends the current frame to every joint's [`Keyframes`] and every pair's [`PairKeyframes`].
 pub fn record_keyframes(
@@ -35,12 +38,33 @@ pub fn record_keyframes(
     }
 }
 
-/// Adds [`record_keyframes`] to [`TrackSystems::Keyframe`].
+/// Appends the current frame to the [`KeyframeSpill`] file.
+pub fn spill_keyframes(
+    clock: Res<SequenceClock>,
+    mut spill: ResMut<KeyframeSpill>,
+    joints: Query<(Entity, &JointLocator)>,
+    pairs: Query<(Entity, &PointPair, &PairOf)>,
+) -> Result {
+    let Some(frame) = clock.frame else {
+        return Ok(());
+    };
+    spill.record(frame, clock.time_s, &joints, &pairs)?;
+    Ok(())
+}
+
+/// Adds [`record_keyframes`] to [`TrackSystems::Keyframe`], or
+/// [`spill_keyframes`] when the world holds a [`KeyframeSpill`].
 #[derive(Debug, Default, Clone, Copy)]
 pub struct KeyframePlugin;
 
 impl TrackPlugin for KeyframePlugin {
     fn build(&self, pipeline: &mut Pipeline) {
-        pipeline.add_systems(record_keyframes.in_set(TrackSystems::Keyframe));
+        pipeline.add_systems(
+            (
+                record_keyframes.run_if(not(resource_exists::<KeyframeSpill>)),
+                spill_keyframes.run_if(resource_exists::<KeyframeSpill>),
+            )
+                .in_set(TrackSystems::Keyframe),
+        );
     }
 }

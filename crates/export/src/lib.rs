@@ -3,7 +3,9 @@
 //!
 //! [`KeyframePlugin`] records every joint and every tracked point at every
 //! frame on their entities; [`Trajectories::from_world`] gathers them and the
-//! writers turn them into files:
+//! writers turn them into files. With a [`KeyframeSpill`] the frames go to a
+//! file instead, and [`write_all_spilled`] streams the CSV and JSON outputs
+//! from it, so memory stays flat however long the take:
 //!
 //! - `joints.csv` (`frame,time,joint,x,y,z,...`), `points.csv` and
 //!   `trajectories.json` ([`write_all`]), in the mesh's units at full `f32`
@@ -22,13 +24,18 @@ mod keyframe;
 pub mod markers;
 mod options;
 mod postprocess;
+pub mod spill;
 mod trajectories;
 mod writers;
 
 pub use angles::{AngleInput, AngleKind, AngleSeries, angles_csv, joint_angles};
 pub use formats::{Format, TrajectoryWriter, write_formats};
-pub use keyframe::{KeyframePlugin, record_keyframes};
+pub use keyframe::{KeyframePlugin, record_keyframes, spill_keyframes};
 pub use options::{ExportOptions, LengthUnit, Skeleton, UpAxis};
 pub use postprocess::PostProcess;
+pub use spill::{JointSample, KeyframeSpill, SpillError, SpilledRun};
 pub use trajectories::{JointTrajectory, Trajectories};
-pub use writers::{ExportError, joints_csv, points_csv, trajectories_json, write_all, write_json};
+pub use writers::{
+    ExportError, joints_csv, points_csv, trajectories_json, write_all, write_all_spilled,
+    write_json,
+};

@@ -110,29 +110,34 @@ impl Trajectories {
                         .keyframes
                         .iter()
                         .enumerate()
-                        .map(|(i, k)| JsonSample {
-                            frame: k.frame,
-                            time: k.time_s,
-                            position: k.position.to_array(),
-                            confidence: k.confidence,
-                            flagged: k.flagged,
-                            pairs: j
-                                .pairs
-                                .iter()
-                                .filter_map(|p| p.get(i))
-                                .map(|p| JsonPair {
-                                    a: p.positions[0].to_array(),
-                                    b: p.positions[1].to_array(),
-                                    snap_distance: p.snap_distances,
-                                    confidence: p.confidences,
-                                    flagged: p.flagged,
-                                })
-                                .collect(),
-                        })
+                        .map(|(i, k)| json_sample(k, j.pairs.iter().filter_map(|p| p.get(i))))
                         .collect(),
                 })
                 .collect(),
         }
+    }
+}
+
+/// One sample of `trajectories.json`: a joint's centre and its pairs' points on one frame.
+pub(crate) fn json_sample<'a>(
+    k: &JointKeyframe,
+    pairs: impl Iterator<Item = &'a PairKeyframe>,
+) -> JsonSample {
+    JsonSample {
+        frame: k.frame,
+        time: k.time_s,
+        position: k.position.to_array(),
+        confidence: k.confidence,
+        flagged: k.flagged,
+        pairs: pairs
+            .map(|p| JsonPair {
+                a: p.positions[0].to_array(),
+                b: p.positions[1].to_array(),
+                snap_distance: p.snap_distances,
+                confidence: p.confidences,
+                flagged: p.flagged,
+            })
+            .collect(),
     }
 }
 
@@ -149,7 +154,7 @@ struct JsonJoint<'a> {
 }
 
 #[derive(Serialize)]
-struct JsonSample {
+pub(crate) struct JsonSample {
     frame: usize,
     time: f64,
     position: [f32; 3],

@@ -85,3 +85,37 @@ fn an_empty_spill_writes_what_an_empty_run_writes() {
         );
     }
 }
+
+#[test]
+fn gap_filling_and_filtering_a_spill_one_joint_at_a_time_match_memory() {
+    use voltrack::export::PostProcess;
+    let post = PostProcess {
+        cutoff_hz: Some(6.0),
+        fill_gaps: true,
+    };
+    let flag = |joint: &mut voltrack::export::JointTrajectory| {
+        for i in [4, 5, 9] {
+            joint.keyframes[i].flagged = true;
+            joint.pairs[0][i].flagged[1] = true;
+        }
+    };
+    let mut memory = in_memory(Method::Paper);
+    flag(&mut memory.joints[1]);
+    let filled = post.apply(&mut memory).unwrap();
+    assert_eq!(filled, 3);
+    let mut spilled = spilled(Method::Paper);
+    let mut elbow = spilled.joint(1).unwrap();
+    flag(&mut elbow);
+    spilled.replace_joint(1, &elbow).unwrap();
+    assert_eq!(post.apply_spilled(&mut spilled).unwrap(), filled);
+    let dir = tempfile::tempdir().unwrap();
+    let a = write_all(&memory, &dir.path().join("a")).unwrap();
+    let b = write_all_spilled(&spilled, &dir.path().join("b")).unwrap();
+    for (x, y) in a.iter().zip(&b) {
+        let (x, y) = (std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
+        assert!(x == y, "{} differs", y.len());
+    }
+    // The filled column says which samples gap filling replaced.
+    let csv = std::fs::read_to_string(dir.path().join("b/joints.csv")).unwrap();
+    assert_eq!(csv.lines().filter(|l| l.ends_with(",1")).count(), 3);
+}

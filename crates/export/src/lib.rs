@@ -32,7 +32,7 @@ pub use angles::{AngleInput, AngleKind, AngleSeries, angles_csv, joint_angles};
 pub use formats::{Format, TrajectoryWriter, write_formats};
 pub use keyframe::{KeyframePlugin, record_keyframes, spill_keyframes};
 pub use options::{ExportOptions, LengthUnit, Skeleton, UpAxis};
-pub use postprocess::PostProcess;
+pub use postprocess::{PostProcess, PostProcessError};
 pub use spill::{JointSample, KeyframeSpill, SpillError, SpilledRun};
 pub use trajectories::{JointTrajectory, Trajectories};
 pub use writers::{

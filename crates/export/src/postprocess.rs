@@ -2,10 +2,10 @@
 
 use glam::Vec3;
 
-use crate::Trajectories;
 use crate::butterworth::{CutoffError, low_pass};
 use crate::gap_fill::fill_gaps;
 use crate::markers::rate_hz;
+use crate::{JointTrajectory, SpillError, SpilledRun, Trajectories};
 
 /// What to do to the trajectories before they are written.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -28,6 +28,30 @@ impl PostProcess {
     pub fn apply(&self, run: &mut Trajectories) -> Result<usize, CutoffError> {
         let mut filled_count = 0;
         for joint in &mut run.joints {
+            filled_count += self.apply_joint(joint)?;
+        }
+        Ok(filled_count)
+    }
+
+    /// [`apply`](Self::apply) on a spilled run, in place, one joint at a time
+    /// (each needs its whole series, so only one is in memory at once).
+    pub fn apply_spilled(&self, run: &mut SpilledRun) -> Result<usize, PostProcessError> {
+        if self.is_noop() {
+            return Ok(0);
+        }
+        let mut filled_count = 0;
+        for j in 0..run.joint_count() {
+            let mut joint = run.joint(j)?;
+            filled_count += self.apply_joint(&mut joint)?;
+            run.replace_joint(j, &joint)?;
+        }
+        Ok(filled_count)
+    }
+
+    /// Gap filling then filtering of one joint; returns how many centre samples were filled.
+    pub fn apply_joint(&self, joint: &mut JointTrajectory) -> Result<usize, CutoffError> {
+        let mut filled_count = 0;
+        {
             let times: Vec<f64> = joint.keyframes.iter().map(|k| k.time_s).collect();
             if self.fill_gaps {
                 let bad: Vec<bool> = joint.keyframes.iter().map(|k| k.flagged).collect();
@@ -78,6 +102,17 @@ impl PostProcess {
         }
         Ok(filled_count)
     }
+}
+
+/// Post-processing a spilled run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PostProcessError {
+    /// The cutoff cannot be used at the run's rate.
+    #[error(transparent)]
+    Cutoff(#[from] CutoffError),
+    /// The spilled keyframes could not be read or written.
+    #[error(transparent)]
+    Spill(#[from] SpillError),
 }
 
 fn fill_series(times: &[f64], positions: &mut [Vec3], bad: &[bool]) -> Vec<bool> {

@@ -1,12 +1,21 @@
 //! Peak memory of `voltrack`'s pipeline on a short and a long take.
 //!
 //! Each take is tracked in a child process of its own (this example run with
-//! `--child FRAMES`), which generates a capture-like limb (`DemoLimb`, 600
-//! triangles, rebuilt every 5 frames) one frame at a time, tracks its three
-//! joints with the default method and prints its peak resident set (`VmHWM`
-//! from `/proc/self/status`). The parent prints both and their ratio: frames
-//! are decoded a bounded number ahead and dropped once tracked, so only the
-//! trajectories grow with the take.
+//! `--child FRAMES MODE`), which generates a capture-like limb (`DemoLimb`,
+//! 600 triangles, rebuilt every 5 frames) one frame at a time, tracks its
+//! three joints with the default method and prints its peak resident set
+//! (`VmHWM` from `/proc/self/status`). Frames are decoded a bounded number
+//! ahead and dropped once tracked, so what is left to grow is the record of
+//! the trajectories:
+//!
+//! - `spill` (what the figures are about): the Keyframe stage writes every
+//!   frame to a temporary file ([`KeyframeSpill`]); gap filling and a
+//!   Butterworth filter then run on it one joint at a time, and `joints.csv`,
+//!   `points.csv` and `trajectories.json` are streamed from it;
+//! - `memory`: the keyframes kept in memory and gathered with
+//!   `Tracker::run`, for comparison.
+//!
+//! The parent prints both figures of each mode and their ratio.
 //!
 //! ```text
 //! cargo run --release --example peak_memory [SHORT_FRAMES LONG_FRAMES]   # default 100 10000
@@ -14,6 +23,7 @@
 
 use std::process::Command;
 
+use voltrack::export::{KeyframeSpill, PostProcess, write_all_spilled};
 use voltrack::io::demo::DemoLimb;
 use voltrack::prelude::*;
 
@@ -24,7 +34,7 @@ fn peak_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-fn child(frames: usize) -> Result<(), Box<dyn std::error::Error>> {
+fn child(frames: usize, mode: &str) -> Result<(), Box<dyn std::error::Error>> {
     let limb = DemoLimb {
         frames,
         triangles: 600,
@@ -32,19 +42,42 @@ fn child(frames: usize) -> Result<(), Box<dyn std::error::Error>> {
         ..DemoLimb::default()
     };
     let mut tracker = TrackerBuilder::new(limb.source(), limb.calibration()).build()?;
-    let run = tracker.run()?;
-    assert_eq!(run.frame_count(), frames);
+    match mode {
+        "memory" => {
+            let run = tracker.run()?;
+            assert_eq!(run.frame_count(), frames);
+        }
+        "spill" => {
+            let out = tempfile::tempdir()?;
+            let spill = KeyframeSpill::new(tempfile::tempfile_in(out.path())?, "the output folder");
+            let mut run = tracker.run_spilled_with(&(), spill)?;
+            assert_eq!(run.frame_count(), frames);
+            let post = PostProcess {
+                cutoff_hz: Some(6.0),
+                fill_gaps: true,
+            };
+            post.apply_spilled(&mut run)?;
+            let written = write_all_spilled(&run, out.path())?;
+            let rows = std::fs::read_to_string(&written[0])?.lines().count();
+            assert_eq!(
+                rows,
+                1 + 3 * frames,
+                "joints.csv: a row per joint per frame"
+            );
+        }
+        other => return Err(format!("unknown mode `{other}`").into()),
+    }
     println!("{}", peak_kib().ok_or("no VmHWM in /proc/self/status")?);
     Ok(())
 }
 
-fn measure(frames: usize) -> Result<u64, Box<dyn std::error::Error>> {
+fn measure(frames: usize, mode: &str) -> Result<u64, Box<dyn std::error::Error>> {
     let out = Command::new(std::env::current_exe()?)
-        .args(["--child", &frames.to_string()])
+        .args(["--child", &frames.to_string(), mode])
         .output()?;
     if !out.status.success() {
         return Err(format!(
-            "the {frames}-frame run failed: {}",
+            "the {frames}-frame {mode} run failed: {}",
             String::from_utf8_lossy(&out.stderr)
         )
         .into());
@@ -54,21 +87,30 @@ fn measure(frames: usize) -> Result<u64, Box<dyn std::error::Error>> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let [flag, frames] = args.as_slice()
+    if let [flag, frames, mode] = args.as_slice()
         && flag == "--child"
     {
-        return child(frames.parse()?);
+        return child(frames.parse()?, mode);
     }
     let short = args.first().map_or(Ok(100), |a| a.parse())?;
     let long = args.get(1).map_or(Ok(10_000), |a| a.parse())?;
-    let a = measure(short)?;
-    let b = measure(long)?;
-    println!("peak memory, {short} frames: {:.1} MiB", a as f64 / 1024.0);
-    println!("peak memory, {long} frames: {:.1} MiB", b as f64 / 1024.0);
-    println!(
-        "ratio: {:.3} ({:+.1} %)",
-        b as f64 / a as f64,
-        100.0 * (b as f64 / a as f64 - 1.0)
-    );
+    for (mode, label) in [
+        ("spill", "keyframes spilled to a file, outputs streamed"),
+        ("memory", "keyframes in memory (Tracker::run)"),
+    ] {
+        let a = measure(short, mode)?;
+        let b = measure(long, mode)?;
+        println!("{label}:");
+        println!(
+            "  peak memory, {short} frames: {:.1} MiB",
+            a as f64 / 1024.0
+        );
+        println!("  peak memory, {long} frames: {:.1} MiB", b as f64 / 1024.0);
+        println!(
+            "  ratio: {:.3} ({:+.1} %)",
+            b as f64 / a as f64,
+            100.0 * (b as f64 / a as f64 - 1.0)
+        );
+    }
     Ok(())
 }

@@ -37,5 +37,5 @@ pub use spill::{JointSample, KeyframeSpill, SpillError, SpilledRun};
 pub use trajectories::{JointTrajectory, Trajectories};
 pub use writers::{
     ExportError, joints_csv, points_csv, trajectories_json, write_all, write_all_spilled,
-    write_json,
+    write_json, write_json_spilled,
 };

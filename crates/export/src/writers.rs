@@ -269,6 +269,18 @@ pub fn write_all_spilled(run: &SpilledRun, dir: &Path) -> Result<Vec<PathBuf>, E
     Ok(written)
 }
 
+/// [`write_json`] streamed from a spilled run.
+pub fn write_json_spilled(run: &SpilledRun, dir: &Path) -> Result<PathBuf, ExportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ExportError::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let names: Vec<String> = run.joint_names().map(str::to_owned).collect();
+    let mut json = Staged::new(dir.join("trajectories.json"))?;
+    write_json_streamed(run, &names, &mut json)?;
+    json.persist()
+}
+
 /// `serde_json::to_string_pretty` of the whole run, written a sample at a time:
 /// each sample is pretty-printed on its own and indented to its depth.
 fn write_json_streamed(

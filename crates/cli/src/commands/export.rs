@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
 use voltrack::export::{
-    AngleInput, AngleSeries, ExportOptions, Format, LengthUnit, PostProcess, Skeleton,
-    Trajectories, UpAxis, angles_csv, joint_angles, write_all, write_formats, write_json,
+    AngleInput, AngleSeries, ExportOptions, Format, LengthUnit, PostProcess, Skeleton, SpilledRun,
+    Trajectories, UpAxis, angles_csv, joint_angles, write_all, write_all_spilled, write_formats,
+    write_json, write_json_spilled,
 };
 use voltrack::io::Calibration;
 use voltrack_eval::plot::{Series, joint_file_name, write_line_chart};
@@ -94,20 +95,74 @@ impl Default for ExportArgs {
 /// Each joint's parent among the run's joints, matched by name with the calibration.
 #[must_use]
 pub fn skeleton_of(run: &Trajectories, calibration: &Calibration) -> Skeleton {
-    let index_of = |name: &str| run.joints.iter().position(|j| j.name == name);
+    let names: Vec<&str> = run.joints.iter().map(|j| j.name.as_str()).collect();
+    skeleton_of_names(&names, calibration)
+}
+
+/// Each of `names`' parent among `names`, from the calibration.
+#[must_use]
+pub fn skeleton_of_names(names: &[&str], calibration: &Calibration) -> Skeleton {
+    let index_of = |name: &str| names.iter().position(|&j| j == name);
     Skeleton::new(
-        run.joints
+        names
             .iter()
-            .map(|joint| {
+            .map(|&joint| {
                 calibration
                     .joints
                     .iter()
-                    .find(|c| c.name == joint.name)
+                    .find(|c| c.name == joint)
                     .and_then(|c| c.parent.as_deref())
                     .and_then(index_of)
             })
             .collect(),
     )
+}
+
+/// [`write_outputs`] from a spilled run, post-processed in place one joint
+/// at a time. The CSV and JSON files are streamed from the file; the other
+/// formats and the angles need every joint's whole series, so the run is
+/// read into memory for them only when they are asked for or defined.
+pub fn write_outputs_spilled(
+    run: &mut SpilledRun,
+    calibration: &Calibration,
+    args: &ExportArgs,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    let post = PostProcess {
+        cutoff_hz: args.cutoff_hz,
+        fill_gaps: args.fill_gaps,
+    };
+    let filled = post
+        .apply_spilled(run)
+        .context("cannot filter the trajectories (--cutoff-hz)")?;
+    if args.fill_gaps {
+        println!("gap filling replaced {filled} flagged joint-centre samples");
+    }
+    let names: Vec<&str> = run.joint_names().collect();
+    let options = ExportOptions {
+        units: match args.units {
+            UnitArg::Mm => LengthUnit::Millimetre,
+            UnitArg::M => LengthUnit::Metre,
+        },
+        up: match args.up {
+            UpArg::Y => UpAxis::Y,
+            UpArg::Z => UpAxis::Z,
+        },
+        skeleton: skeleton_of_names(&names, calibration),
+    };
+    let formats: Vec<Format> = args.export.iter().map(|&f| f.into()).collect();
+    let mut written = if formats.contains(&Format::Csv) {
+        write_all_spilled(run, out)?
+    } else {
+        vec![write_json_spilled(run, out)?]
+    };
+    let has_angles = (0..names.len()).any(|j| options.skeleton.first_child(j).is_some());
+    if has_angles || formats.iter().any(|&f| f != Format::Csv) {
+        let whole = run.load()?;
+        written.extend(write_formats(&whole, &options, &formats, out)?);
+        written.extend(write_angles(&whole, &options.skeleton, out)?);
+    }
+    Ok(written)
 }
 
 /// Post-processes a copy of `run` and writes every output into `out`; returns the files.

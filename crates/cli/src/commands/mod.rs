@@ -6,6 +6,7 @@ pub mod demo;
 pub mod eval;
 pub mod export;
 pub mod report;
+pub mod spilled;
 pub mod synth;
 pub mod track;
 pub mod view;

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use voltrack::core::{StageTimings, TrackSystems};
-use voltrack::export::Trajectories;
+use voltrack::export::{KeyframeSpill, Trajectories};
 use voltrack::io::{Calibration, DecodeStats, FrameSource, OpenOptions, open_sequence};
 use voltrack::{Method, TrackerBuilder};
 
@@ -179,61 +179,6 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
     }
 }
 
-/// For each joint between two tracked segment frames (a parent and a child
-/// joint), the functional centre fitted over the take (SCoRE), against the
-/// tracked centre and the pair midpoint: where they disagree by much, the
-/// calibration's centre or the pair deserve a look.
-pub fn print_functional_centres(run: &Trajectories, calibration: &Calibration) {
-    let parents = calibration.parent_indices();
-    let has_child = |j: usize| parents.contains(&Some(j));
-    let mut lines = Vec::new();
-    for (j, joint) in run.joints.iter().enumerate() {
-        let Some(p) = parents.get(j).copied().flatten() else {
-            continue;
-        };
-        if !has_child(j) {
-            continue;
-        }
-        let parent = &run.joints[p];
-        let poses =
-            |t: &voltrack::export::JointTrajectory| -> Option<Vec<(glam::Quat, glam::Vec3)>> {
-                t.keyframes
-                    .iter()
-                    .map(|k| k.rotation.map(|r| (r, k.position)))
-                    .collect()
-            };
-        let (Some(pp), Some(cp)) = (poses(parent), poses(joint)) else {
-            continue;
-        };
-        let Some(fit) = voltrack::track::centre::functional_centre(&pp, &cp) else {
-            continue;
-        };
-        let n = pp.len().min(cp.len());
-        let (mut to_tracked, mut to_midpoint) = (0.0f64, 0.0f64);
-        for k in 0..n {
-            let centre = fit.at(pp[k], cp[k]);
-            to_tracked += f64::from(centre.distance(joint.keyframes[k].position));
-            if let Some(pair) = joint.pairs.first().and_then(|p| p.get(k)) {
-                let mid = (pair.positions[0] + pair.positions[1]) * 0.5;
-                to_midpoint += f64::from(centre.distance(mid));
-            }
-        }
-        lines.push(format!(
-            "  {:<16} functional centre {:.4} from the tracked centre, {:.4} from the pair midpoint (mean; condition {:.1e})",
-            joint.name,
-            to_tracked / n as f64,
-            to_midpoint / n as f64,
-            fit.condition
-        ));
-    }
-    if !lines.is_empty() {
-        println!("functional joint centres (SCoRE over the take):");
-        for line in lines {
-            println!("{line}");
-        }
-    }
-}
-
 /// `3-7, 12, 40-41`: sorted frame numbers as ranges, at most a few dozen shown.
 fn frame_ranges(frames: &[usize]) -> String {
     let mut ranges: Vec<(usize, usize)> = Vec::new();
@@ -309,14 +254,25 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let mut tracker = TrackerBuilder::new(source, calibration.clone())
         .method(args.method.into())
         .build()?;
-    let run = tracker.run_with(&BarReporter::new(
+    // The keyframes go to a file in the output folder as they are recorded
+    // (unnamed: it disappears when closed), so long takes track in the same memory.
+    let spill = tempfile::tempfile_in(&args.out)
+        .with_context(|| format!("the output folder {} is not writable", args.out.display()))?;
+    let spill = KeyframeSpill::new(spill, format!("in {}", args.out.display()));
+    let reporter = BarReporter::new(
         args.quiet,
         args.progress_label.as_deref().unwrap_or("tracking"),
-    ))?;
+    );
+    let mut run = tracker.run_spilled_with(&reporter, spill)?;
     let seconds = started.elapsed().as_secs_f64();
-    let written = super::export::write_outputs(&run, &calibration, &args.export, &args.out)?;
-    print_summary(&run, seconds);
-    print_functional_centres(&run, &calibration);
+    // The summary describes the run as tracked, before gap filling and filtering.
+    let mut summary = super::spilled::summary(&run, seconds)?;
+    summary.extend(super::spilled::functional_centres(&run, &calibration)?);
+    let written =
+        super::export::write_outputs_spilled(&mut run, &calibration, &args.export, &args.out)?;
+    for line in summary {
+        println!("{line}");
+    }
     print_timings(tracker.pipeline_mut().world());
     for path in written {
         println!("wrote {}", path.display());

@@ -8,10 +8,11 @@
 //! ahead and dropped once tracked, so what is left to grow is the record of
 //! the trajectories:
 //!
-//! - `spill` (what the figures are about): the Keyframe stage writes every
-//!   frame to a temporary file ([`KeyframeSpill`]); gap filling and a
-//!   Butterworth filter then run on it one joint at a time, and `joints.csv`,
+//! - `spill` (`voltrack track`'s default outputs): the Keyframe stage writes
+//!   every frame to a temporary file ([`KeyframeSpill`]), and `joints.csv`,
 //!   `points.csv` and `trajectories.json` are streamed from it;
+//! - `spill-post`: the same with gap filling and a Butterworth filter run on
+//!   the file first, one joint at a time (each needs its whole series);
 //! - `memory`: the keyframes kept in memory and gathered with
 //!   `Tracker::run`, for comparison.
 //!
@@ -47,18 +48,23 @@ fn child(frames: usize, mode: &str) -> Result<(), Box<dyn std::error::Error>> {
             let run = tracker.run()?;
             assert_eq!(run.frame_count(), frames);
         }
-        "spill" => {
+        "spill" | "spill-post" => {
             let out = tempfile::tempdir()?;
             let spill = KeyframeSpill::new(tempfile::tempfile_in(out.path())?, "the output folder");
             let mut run = tracker.run_spilled_with(&(), spill)?;
             assert_eq!(run.frame_count(), frames);
-            let post = PostProcess {
-                cutoff_hz: Some(6.0),
-                fill_gaps: true,
-            };
-            post.apply_spilled(&mut run)?;
+            if mode == "spill-post" {
+                let post = PostProcess {
+                    cutoff_hz: Some(6.0),
+                    fill_gaps: true,
+                };
+                post.apply_spilled(&mut run)?;
+            }
             let written = write_all_spilled(&run, out.path())?;
-            let rows = std::fs::read_to_string(&written[0])?.lines().count();
+            // Counted a line at a time: reading the file whole would be growth of our own.
+            let rows =
+                std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(&written[0])?))
+                    .count();
             assert_eq!(
                 rows,
                 1 + 3 * frames,
@@ -95,7 +101,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let short = args.first().map_or(Ok(100), |a| a.parse())?;
     let long = args.get(1).map_or(Ok(10_000), |a| a.parse())?;
     for (mode, label) in [
-        ("spill", "keyframes spilled to a file, outputs streamed"),
+        (
+            "spill",
+            "keyframes spilled to a file, joints.csv, points.csv and trajectories.json streamed from it",
+        ),
+        (
+            "spill-post",
+            "the same, with gap filling and a Butterworth filter first (one joint's series in memory at a time)",
+        ),
         ("memory", "keyframes in memory (Tracker::run)"),
     ] {
         let a = measure(short, mode)?;

@@ -12,7 +12,7 @@
 //!   every frame to a temporary file ([`KeyframeSpill`]), and `joints.csv`,
 //!   `points.csv` and `trajectories.json` are streamed from it;
 //! - `spill-post`: the same with gap filling and a Butterworth filter run on
-//!   the file first, one joint at a time (each needs its whole series);
+//!   the file first, one marker at a time (each needs its whole series);
 //! - `memory`: the keyframes kept in memory and gathered with
 //!   `Tracker::run`, for comparison.
 //!
@@ -107,7 +107,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ),
         (
             "spill-post",
-            "the same, with gap filling and a Butterworth filter first (one joint's series in memory at a time)",
+            "the same, with gap filling and a Butterworth filter first (one series in memory at a time)",
         ),
         ("memory", "keyframes in memory (Tracker::run)"),
     ] {

@@ -33,7 +33,7 @@ pub use formats::{Format, TrajectoryWriter, write_formats};
 pub use keyframe::{KeyframePlugin, record_keyframes, spill_keyframes};
 pub use options::{ExportOptions, LengthUnit, Skeleton, UpAxis};
 pub use postprocess::{PostProcess, PostProcessError};
-pub use spill::{JointSample, KeyframeSpill, SpillError, SpilledRun};
+pub use spill::{JointSample, KeyframeSpill, Series, SpillError, SpilledRun};
 pub use trajectories::{JointTrajectory, Trajectories};
 pub use writers::{
     ExportError, joints_csv, points_csv, trajectories_json, write_all, write_all_spilled,

@@ -33,17 +33,37 @@ impl PostProcess {
         Ok(filled_count)
     }
 
-    /// [`apply`](Self::apply) on a spilled run, in place, one joint at a time
-    /// (each needs its whole series, so only one is in memory at once).
+    /// [`apply`](Self::apply) on a spilled run, in place, one marker (a joint
+    /// centre, one point of a pair) at a time: each needs its whole series,
+    /// so only one series is in memory at once.
     pub fn apply_spilled(&self, run: &mut SpilledRun) -> Result<usize, PostProcessError> {
         if self.is_noop() {
             return Ok(0);
         }
         let mut filled_count = 0;
         for j in 0..run.joint_count() {
-            let mut joint = run.joint(j)?;
-            filled_count += self.apply_joint(&mut joint)?;
-            run.replace_joint(j, &joint)?;
+            let pairs = run.pair_count(j);
+            let markers =
+                std::iter::once(None).chain((0..pairs).flat_map(|p| [Some((p, 0)), Some((p, 1))]));
+            // Each marker on its own: what apply_joint does to a joint, one
+            // series in memory at a time.
+            for point in markers {
+                let mut series = run.series(j, point)?;
+                let filled = if self.fill_gaps {
+                    let filled =
+                        fill_series(&series.times_s, &mut series.positions, &series.flagged);
+                    if point.is_none() {
+                        filled_count += filled.iter().filter(|&&f| f).count();
+                    }
+                    Some(filled)
+                } else {
+                    None
+                };
+                if let Some(cutoff) = self.cutoff_hz {
+                    filter_series(&mut series.positions, rate_hz(&series.times_s), cutoff)?;
+                }
+                run.replace_series(j, point, &series.positions, filled.as_deref())?;
+            }
         }
         Ok(filled_count)
     }

@@ -290,6 +290,17 @@ pub struct JointSample {
     pub pairs: Vec<(PairKeyframe, [bool; 2])>,
 }
 
+/// One marker's samples over the take, from [`SpilledRun::series`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    /// Frame times, seconds.
+    pub times_s: Vec<f64>,
+    /// Positions.
+    pub positions: Vec<Vec3>,
+    /// Frames flagged unreliable.
+    pub flagged: Vec<bool>,
+}
+
 /// A recorded run on disk; see the module docs.
 #[derive(Debug)]
 pub struct SpilledRun {
@@ -316,6 +327,12 @@ impl SpilledRun {
     #[must_use]
     pub fn joint_count(&self) -> usize {
         self.layout.joints.len()
+    }
+
+    /// Number of pairs of joint `j`.
+    #[must_use]
+    pub fn pair_count(&self, j: usize) -> usize {
+        self.layout.pairs.get(j).map_or(0, Vec::len)
     }
 
     fn err(&self, action: &'static str) -> impl Fn(std::io::Error) -> SpillError + '_ {
@@ -444,6 +461,70 @@ impl SpilledRun {
             file.seek(SeekFrom::Start(start + pairs_at as u64))
                 .and_then(|_| file.write_all(&bytes))
                 .map_err(self.err("write"))?;
+        }
+        Ok(())
+    }
+
+    /// One marker's series over the take: joint `j`'s centre (`point: None`)
+    /// or side `side` (0 = `a`, 1 = `b`) of its pair `pair` (`Some((pair, side))`).
+    pub fn series(&self, j: usize, point: Option<(usize, usize)>) -> Result<Series, SpillError> {
+        let mut series = Series {
+            times_s: Vec::with_capacity(self.frames),
+            positions: Vec::with_capacity(self.frames),
+            flagged: Vec::with_capacity(self.frames),
+        };
+        self.for_each_frame(|_, samples| {
+            let sample = &samples[j];
+            let (position, flagged) = match point {
+                None => (sample.keyframe.position, sample.keyframe.flagged),
+                Some((p, s)) => {
+                    let (k, _) = &sample.pairs[p];
+                    (k.positions[s], k.flagged[s])
+                }
+            };
+            series.times_s.push(sample.keyframe.time_s);
+            series.positions.push(position);
+            series.flagged.push(flagged);
+        })?;
+        Ok(series)
+    }
+
+    /// Writes `positions` (and, if given, the filled marks) over a marker's
+    /// series, as [`series`](Self::series) names it.
+    pub fn replace_series(
+        &mut self,
+        j: usize,
+        point: Option<(usize, usize)>,
+        positions: &[Vec3],
+        filled: Option<&[bool]>,
+    ) -> Result<(), SpillError> {
+        let pairs_before: usize = self.layout.pairs[..j].iter().map(Vec::len).sum();
+        // Byte offsets within a block of the position and of the filled mark.
+        let (at, filled_at) = match point {
+            None => {
+                let joint = FRAME_HEADER_BYTES + j * JOINT_BYTES;
+                (joint, joint + 12 + 4 + 1)
+            }
+            Some((p, s)) => {
+                let pair = FRAME_HEADER_BYTES
+                    + self.layout.joints.len() * JOINT_BYTES
+                    + (pairs_before + p) * PAIR_BYTES;
+                (pair + 12 * s, pair + 24 + 8 + 8 + 2 + s)
+            }
+        };
+        let mut file = &self.file;
+        for (i, p) in positions.iter().enumerate().take(self.frames) {
+            let start = (i * self.block_bytes) as u64;
+            let mut bytes = Vec::with_capacity(12);
+            put_f32s(&mut bytes, &p.to_array());
+            file.seek(SeekFrom::Start(start + at as u64))
+                .and_then(|_| file.write_all(&bytes))
+                .map_err(self.err("write"))?;
+            if let Some(filled) = filled {
+                file.seek(SeekFrom::Start(start + filled_at as u64))
+                    .and_then(|_| file.write_all(&[u8::from(filled[i])]))
+                    .map_err(self.err("write"))?;
+            }
         }
         Ok(())
     }

@@ -150,9 +150,14 @@ def frames_of(folder):
     return sorted(files, key=lambda p: (number(p), p.name))
 
 
+SPENT = {"reading": 0.0, "closest points": 0.0}
+
+
 def closest(points, V, F):
     """Closest surface points, their triangles and barycentric weights."""
+    started = time.perf_counter()
     _, tri, c = igl.point_mesh_squared_distance(np.asarray(points, dtype=np.float64), V, F)
+    SPENT["closest points"] += time.perf_counter() - started
     tri = np.asarray(tri, dtype=np.int64).reshape(-1)
     c = np.asarray(c).reshape(-1, 3)
     return c, tri, barycentric(c, V[F[tri]])
@@ -216,7 +221,9 @@ def track(folder, joints):
     F_prev = None
     out = np.zeros((len(files), len(joints), 3))
     for t, path in enumerate(files):
+        started = time.perf_counter()
         V, F = igl.read_triangle_mesh(str(path))
+        SPENT["reading"] += time.perf_counter() - started
         # voltrack holds coordinates as f32: round them (and every tracked
         # position below) the same way, so the two differ by the closest-point
         # query's rounding only.
@@ -276,6 +283,7 @@ def main():
                 w.writerow([t, name, *centres[t, j]])
     seconds = time.perf_counter() - started
     print(f"numpy + libigl: {len(centres)} frames, {len(names)} joints in {seconds:.2f} s")
+    print("  of which " + ", ".join(f"{k} {v:.2f} s" for k, v in SPENT.items()))
     if args.compare:
         theirs = {}
         with open(args.compare) as f:

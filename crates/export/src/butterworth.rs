@@ -60,21 +60,20 @@ impl Section {
         })
     }
 
-    /// One causal pass, starting as if the input had always been `x[0]`.
-    fn run(&self, x: &[f64]) -> Vec<f64> {
+    /// One causal pass over `x`, in place (no copy of a long take's series),
+    /// starting as if the input had always been `x[0]`.
+    fn run_in_place(&self, x: &mut [f64]) {
         let Some(&first) = x.first() else {
-            return Vec::new();
+            return;
         };
         let (mut x1, mut x2, mut y1, mut y2) = (first, first, first, first);
-        x.iter()
-            .map(|&x0| {
-                let y0 = self.b[0] * x0 + self.b[1] * x1 + self.b[2] * x2
-                    - self.a[0] * y1
-                    - self.a[1] * y2;
-                (x2, x1, y2, y1) = (x1, x0, y1, y0);
-                y0
-            })
-            .collect()
+        for v in x.iter_mut() {
+            let x0 = *v;
+            let y0 =
+                self.b[0] * x0 + self.b[1] * x1 + self.b[2] * x2 - self.a[0] * y1 - self.a[1] * y2;
+            (x2, x1, y2, y1) = (x1, x0, y1, y0);
+            *v = y0;
+        }
     }
 }
 
@@ -100,11 +99,13 @@ pub fn low_pass(x: &[f64], rate_hz: f64, cutoff_hz: f64) -> Result<Vec<f64>, Cut
     padded.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
     padded.extend_from_slice(x);
     padded.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
-    let mut y = section.run(&padded);
-    y.reverse();
-    let mut y = section.run(&y);
-    y.reverse();
-    Ok(y[pad..pad + n].to_vec())
+    section.run_in_place(&mut padded);
+    padded.reverse();
+    section.run_in_place(&mut padded);
+    padded.reverse();
+    padded.truncate(pad + n);
+    padded.drain(..pad);
+    Ok(padded)
 }
 
 #[cfg(test)]

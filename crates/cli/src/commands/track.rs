@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
 use voltrack::core::{StageTimings, TrackSystems};
-use voltrack::export::Trajectories;
+use voltrack::export::{KeyframeSpill, Trajectories};
 use voltrack::io::{Calibration, DecodeStats, FrameSource, OpenOptions, open_sequence};
 use voltrack::{Method, TrackerBuilder};
 
@@ -31,15 +31,21 @@ impl From<MethodArg> for Method {
 }
 
 /// Arguments of `voltrack track`.
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args, Debug, Clone)]
 pub struct TrackArgs {
     /// The sequence: a folder of OBJ or PLY frames, a glob (`take/f_*.obj`),
     /// an Alembic archive (`take.abc`) or an animated glTF (`.glb`, `.gltf`).
     pub input: PathBuf,
-    /// The calibration file (RON): the vertex pair around each joint.
+    /// Further takes, tracked one after another: `--out` is then a parent
+    /// folder with one result folder per take, named after the take.
+    #[arg(value_name = "MORE_INPUTS")]
+    pub more_inputs: Vec<PathBuf>,
+    /// The calibration file (RON): the vertex pair around each joint
+    /// (default: `calibration.ron` in the take's folder).
     #[arg(long, short)]
-    pub calibration: PathBuf,
-    /// Where to write joints.csv, points.csv and trajectories.json.
+    pub calibration: Option<PathBuf>,
+    /// Where to write joints.csv, points.csv and trajectories.json
+    /// (with several inputs: the folder that holds one result folder per take).
     #[arg(long, short)]
     pub out: PathBuf,
     /// Frames per second of a file sequence (frame i is at i / fps seconds);
@@ -64,6 +70,28 @@ pub struct TrackArgs {
     /// Output formats, units, filtering and gap filling.
     #[command(flatten)]
     pub export: super::export::ExportArgs,
+    /// The progress bar's label (a batch names the take).
+    #[arg(skip)]
+    pub progress_label: Option<String>,
+}
+
+impl TrackArgs {
+    /// `--calibration`, or else `calibration.ron` in the take's folder (the
+    /// input folder itself, or the folder that holds the input file or glob).
+    pub fn calibration_path(&self) -> Result<PathBuf> {
+        if let Some(path) = &self.calibration {
+            return Ok(path.clone());
+        }
+        let path = super::batch::take_folder(&self.input).join("calibration.ron");
+        if !path.is_file() {
+            bail!(
+                "{}: no --calibration given and there is no {}",
+                self.input.display(),
+                path.display()
+            );
+        }
+        Ok(path)
+    }
 }
 
 /// Fails early, before any tracking, if `dir` cannot be written.
@@ -151,61 +179,6 @@ pub fn print_summary(run: &Trajectories, seconds: f64) {
     }
 }
 
-/// For each joint between two tracked segment frames (a parent and a child
-/// joint), the functional centre fitted over the take (SCoRE), against the
-/// tracked centre and the pair midpoint: where they disagree by much, the
-/// calibration's centre or the pair deserve a look.
-pub fn print_functional_centres(run: &Trajectories, calibration: &Calibration) {
-    let parents = calibration.parent_indices();
-    let has_child = |j: usize| parents.contains(&Some(j));
-    let mut lines = Vec::new();
-    for (j, joint) in run.joints.iter().enumerate() {
-        let Some(p) = parents.get(j).copied().flatten() else {
-            continue;
-        };
-        if !has_child(j) {
-            continue;
-        }
-        let parent = &run.joints[p];
-        let poses =
-            |t: &voltrack::export::JointTrajectory| -> Option<Vec<(glam::Quat, glam::Vec3)>> {
-                t.keyframes
-                    .iter()
-                    .map(|k| k.rotation.map(|r| (r, k.position)))
-                    .collect()
-            };
-        let (Some(pp), Some(cp)) = (poses(parent), poses(joint)) else {
-            continue;
-        };
-        let Some(fit) = voltrack::track::centre::functional_centre(&pp, &cp) else {
-            continue;
-        };
-        let n = pp.len().min(cp.len());
-        let (mut to_tracked, mut to_midpoint) = (0.0f64, 0.0f64);
-        for k in 0..n {
-            let centre = fit.at(pp[k], cp[k]);
-            to_tracked += f64::from(centre.distance(joint.keyframes[k].position));
-            if let Some(pair) = joint.pairs.first().and_then(|p| p.get(k)) {
-                let mid = (pair.positions[0] + pair.positions[1]) * 0.5;
-                to_midpoint += f64::from(centre.distance(mid));
-            }
-        }
-        lines.push(format!(
-            "  {:<16} functional centre {:.4} from the tracked centre, {:.4} from the pair midpoint (mean; condition {:.1e})",
-            joint.name,
-            to_tracked / n as f64,
-            to_midpoint / n as f64,
-            fit.condition
-        ));
-    }
-    if !lines.is_empty() {
-        println!("functional joint centres (SCoRE over the take):");
-        for line in lines {
-            println!("{line}");
-        }
-    }
-}
-
 /// `3-7, 12, 40-41`: sorted frame numbers as ranges, at most a few dozen shown.
 fn frame_ranges(frames: &[usize]) -> String {
     let mut ranges: Vec<(usize, usize)> = Vec::new();
@@ -254,11 +227,12 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
 
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
-    let calibration = Calibration::load(&args.calibration)?;
+    let calibration_path = args.calibration_path()?;
+    let calibration = Calibration::load(&calibration_path)?;
     if args.method == MethodArg::Anchored && !calibration.has_parents() {
         tracing::warn!(
             "{}: no joint names a `parent`, so the joints have no bones: joint centres turn with their pair's axis only and bone lengths are not checked",
-            args.calibration.display()
+            calibration_path.display()
         );
     }
     let source = open_input(
@@ -280,11 +254,25 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let mut tracker = TrackerBuilder::new(source, calibration.clone())
         .method(args.method.into())
         .build()?;
-    let run = tracker.run_with(&BarReporter::new(args.quiet, "tracking"))?;
+    // The keyframes go to a file in the output folder as they are recorded
+    // (unnamed: it disappears when closed), so long takes track in the same memory.
+    let spill = tempfile::tempfile_in(&args.out)
+        .with_context(|| format!("the output folder {} is not writable", args.out.display()))?;
+    let spill = KeyframeSpill::new(spill, format!("in {}", args.out.display()));
+    let reporter = BarReporter::new(
+        args.quiet,
+        args.progress_label.as_deref().unwrap_or("tracking"),
+    );
+    let mut run = tracker.run_spilled_with(&reporter, spill)?;
     let seconds = started.elapsed().as_secs_f64();
-    let written = super::export::write_outputs(&run, &calibration, &args.export, &args.out)?;
-    print_summary(&run, seconds);
-    print_functional_centres(&run, &calibration);
+    // The summary describes the run as tracked, before gap filling and filtering.
+    let mut summary = super::spilled::summary(&run, seconds)?;
+    summary.extend(super::spilled::functional_centres(&run, &calibration)?);
+    let written =
+        super::export::write_outputs_spilled(&mut run, &calibration, &args.export, &args.out)?;
+    for line in summary {
+        println!("{line}");
+    }
     print_timings(tracker.pipeline_mut().world());
     for path in written {
         println!("wrote {}", path.display());

@@ -22,6 +22,13 @@ fn line() -> impl Strategy<Value = String> {
         Just("-inf".to_string()),
         Just("1e".to_string()),
         Just("x".to_string()),
+        // Beside the fast path's limits: many digits, leading zeros, `-0`.
+        (-1.0f64..1.0).prop_map(|x| format!("{x:.14}")),
+        (0u64..u64::MAX).prop_map(|m| format!("{m}.5")),
+        Just("-0".to_string()),
+        Just("000000000001.25".to_string()),
+        Just("-.5".to_string()),
+        Just("-".to_string()),
     ];
     let index = prop_oneof![
         8 => (1i64..40).prop_map(|i| i.to_string()),
@@ -31,13 +38,21 @@ fn line() -> impl Strategy<Value = String> {
         1 => Just("0".to_string()),
         1 => Just("+3".to_string()),
         1 => Just("a".to_string()),
+        1 => (1i64..40).prop_map(|i| format!("{i:08}")),
+        1 => Just("00000000000000000000001".to_string()),
+        1 => (1i64..40).prop_map(|i| format!("{i}/\u{e9}")),
+        1 => (1i64..40).prop_map(|i| format!("{i}/#")),
     ];
     let space = prop_oneof![Just(" "), Just("  "), Just("\t")];
     prop_oneof![
         6 => (prop::collection::vec(number, 2..5), space.clone())
             .prop_map(|(xs, s)| format!("v{s}{}", xs.join(s))),
-        5 => (prop::collection::vec(index, 2..6), space)
+        5 => (prop::collection::vec(index, 2..12), space.clone())
             .prop_map(|(ix, s)| format!("f{s}{}", ix.join(" "))),
+        1 => (prop::collection::vec(-10.0f32..10.0, 3), prop_oneof![Just(" "), Just(" \r"), Just("#c"), Just(" # c"), Just("\x0c"), Just(" 1")])
+            .prop_map(|(xs, end)| format!("v {} {} {}{end}", xs[0], xs[1], xs[2])),
+        1 => ((1i64..40), prop_oneof![Just(" "), Just("\r"), Just("#c"), Just(" #"), Just("\x0c"), Just("\r\r")])
+            .prop_map(|(i, end)| format!("f 1 2 {i}{end}")),
         1 => Just("vt 0.5 0.5".to_string()),
         1 => Just("vn 0 0 1".to_string()),
         1 => Just("# a comment".to_string()),

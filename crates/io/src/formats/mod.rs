@@ -5,6 +5,7 @@
 //! knows about the pipeline.
 
 pub mod alembic;
+mod file_buffer;
 pub mod gltf;
 mod numbers;
 pub mod obj;

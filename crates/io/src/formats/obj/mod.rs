@@ -38,11 +38,9 @@ pub fn read_obj(path: &Path) -> Result<ObjMesh, IoError> {
 
 /// Reads one OBJ file, parsing it on up to `threads` threads (the result does not depend on how many).
 pub fn read_obj_threads(path: &Path, threads: usize) -> Result<ObjMesh, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    parse_obj_threads(&bytes, path, threads)
+    crate::formats::file_buffer::with_file_bytes(path, |bytes| {
+        parse_obj_threads(bytes, path, threads)
+    })
 }
 
 /// OBJ text for a mesh, with coordinates at full `f32` precision (they read back bit for bit).

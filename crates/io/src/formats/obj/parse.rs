@@ -1,13 +1,25 @@
 //! The OBJ text parser: one pass over one buffer, no allocation per line.
 //!
-//! Lines are found with `memchr`, fields are byte slices, coordinates go
-//! through `fast-float2` and face indices through a digit loop; only unusual
-//! spellings (`+1`, a 20-digit index) fall back to the standard library, so
-//! every number means what `str::parse` says it means. A large buffer is cut at
-//! newlines into one chunk per thread: a first pass counts each chunk's lines
-//! and vertices, so every chunk knows its first line number and how many
-//! vertices precede it, and the chunks' results are joined in file order. The
-//! result and the first error are the same whatever the number of threads.
+//! The loop looks at each line's first bytes. A `v` or `f` line in the plain
+//! form writers emit (`v x y z`, `f a b c` or `f a/t/n ...`, blanks between,
+//! an optional `\r`) is read in place by the scanners of
+//! [`numbers`](crate::formats::numbers), eight digits at a time; any other
+//! line that matters (a comment after a value, an exponent, a negative index,
+//! leading blanks, an error) goes through the general line parser, which
+//! splits fields and reads them as `str::parse` does. Both give the same
+//! result on the lines the fast path takes, so the fast path only decides
+//! speed. Lines that are neither `v` nor `f` are skipped after a check that
+//! they are valid UTF-8.
+//!
+//! A large buffer is cut at newlines into one chunk per thread, all parsed at
+//! once. Every chunk but the first starts without knowing how many lines and
+//! vertices precede it: it keeps positive face indices as they are (they count
+//! from the file's start) and records the fewest vertices that must precede it
+//! for every index to exist. Chunks are then joined in file order; a chunk whose
+//! indices turn out not to exist, or that met a negative (relative) index, is
+//! parsed again now that its first line and first vertex are known, which
+//! gives the exact error. So the mesh and the first error (with its line) are
+//! the same whatever the number of threads.
 
 use std::path::Path;
 
@@ -15,10 +27,13 @@ use glam::Vec3;
 
 use super::ObjMesh;
 use crate::IoError;
-use crate::formats::numbers::{parse_f32, parse_i64};
+use crate::formats::numbers::{parse_f32, parse_i64, scan_digits, scan_f32};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
 const MIN_BYTES_PER_THREAD: usize = 128 * 1024;
+
+/// Corners a face may have on the fast path; larger polygons take the general one.
+const FAST_CORNERS: usize = 8;
 
 /// Parses OBJ text on up to `threads` threads; `path` is used in errors only.
 ///
@@ -27,39 +42,23 @@ pub fn parse_obj_threads(bytes: &[u8], path: &Path, threads: usize) -> Result<Ob
     parse(bytes, path, threads, MIN_BYTES_PER_THREAD)
 }
 
-fn parse(bytes: &[u8], path: &Path, threads: usize, min_bytes: usize) -> Result<ObjMesh, IoError> {
-    // Every line must be UTF-8; an earlier syntax error still wins over a later bad line.
-    let (text, bad_utf8_line) = match std::str::from_utf8(bytes) {
-        Ok(_) => (bytes, None),
-        Err(e) => {
-            let cut = memchr::memrchr(b'\n', &bytes[..e.valid_up_to()]).map_or(0, |i| i + 1);
-            let line = 1 + memchr::memchr_iter(b'\n', &bytes[..cut]).count();
-            (&bytes[..cut], Some(line))
-        }
-    };
-    let chunks = split_at_newlines(text, threads.max(1), min_bytes);
-    let mesh = if chunks.len() == 1 {
-        let mut mesh = ObjMesh::default();
-        parse_chunk(text, path, 1, 0, &mut mesh)?;
-        mesh
-    } else {
-        parse_chunks(&chunks, path)?
-    };
-    match bad_utf8_line {
-        Some(line) => Err(IoError::Parse {
-            path: path.to_owned(),
-            line: Some(line),
-            message: "the line is not valid UTF-8".into(),
-        }),
-        None => Ok(mesh),
-    }
-}
-
 /// Parses OBJ text cut into `pieces` chunks at newlines, however small:
 /// for tests of the chunk joins, which [`parse_obj_threads`] only makes on large files.
 #[doc(hidden)]
 pub fn parse_obj_in_pieces(bytes: &[u8], path: &Path, pieces: usize) -> Result<ObjMesh, IoError> {
     parse(bytes, path, pieces, 1)
+}
+
+fn parse(bytes: &[u8], path: &Path, threads: usize, min_bytes: usize) -> Result<ObjMesh, IoError> {
+    let chunks = split_at_newlines(bytes, threads.max(1), min_bytes);
+    if chunks.len() == 1 {
+        let chunk = parse_chunk(bytes, Some(0));
+        return match chunk.stop {
+            None => Ok(chunk.mesh),
+            Some(stop) => Err(stop.into_error(path, 1)),
+        };
+    }
+    parse_chunks(&chunks, path)
 }
 
 /// `text` cut into at most `threads` pieces, each ending just after a newline (the last at the end).
@@ -80,73 +79,311 @@ fn split_at_newlines(text: &[u8], threads: usize, min_bytes: usize) -> Vec<&[u8]
     chunks
 }
 
-/// Parses the chunks in parallel and joins them in order.
+/// Parses the chunks in parallel and joins them in file order.
 fn parse_chunks(chunks: &[&[u8]], path: &Path) -> Result<ObjMesh, IoError> {
-    let counts: Vec<(usize, usize)> = std::thread::scope(|s| {
+    let parsed: Vec<Chunk> = std::thread::scope(|s| {
         let handles: Vec<_> = chunks[1..]
             .iter()
-            .map(|c| s.spawn(|| count_lines_and_vertices(c)))
+            .map(|&c| s.spawn(move || parse_chunk(c, None)))
             .collect();
-        let mut counts = vec![count_lines_and_vertices(chunks[0])];
-        counts.extend(handles.into_iter().map(|h| h.join().unwrap_or((0, 0))));
-        counts
-    });
-    let mut starts = Vec::with_capacity(chunks.len());
-    let (mut line, mut vertex) = (1, 0);
-    for &(lines, vertices) in &counts {
-        starts.push((line, vertex));
-        line += lines;
-        vertex += vertices;
-    }
-    let results: Vec<Result<ObjMesh, IoError>> = std::thread::scope(|s| {
-        let run = |(chunk, &(line, vertex)): (&&[u8], &(usize, usize))| {
-            let mut mesh = ObjMesh::default();
-            parse_chunk(chunk, path, line, vertex, &mut mesh).map(|()| mesh)
-        };
-        let handles: Vec<_> = chunks[1..]
-            .iter()
-            .zip(&starts[1..])
-            .map(|job| s.spawn(move || run(job)))
-            .collect();
-        let mut results = vec![run((&chunks[0], &starts[0]))];
-        results.extend(handles.into_iter().map(|h| {
-            h.join().unwrap_or_else(|_| {
-                Err(IoError::Parse {
-                    path: path.to_owned(),
-                    line: None,
-                    message: "a parsing thread stopped unexpectedly".into(),
-                })
+        let mut parsed = vec![parse_chunk(chunks[0], Some(0))];
+        // A thread that panicked leaves its chunk to be parsed again below.
+        parsed.extend(handles.into_iter().map(|h| {
+            h.join().unwrap_or_else(|_| Chunk {
+                stop: Some(Stop::NeedsBase),
+                ..Chunk::default()
             })
         }));
-        results
+        parsed
     });
-    let mut mesh = ObjMesh {
-        positions: Vec::with_capacity(vertex),
-        triangles: Vec::new(),
-    };
-    let mut parts = Vec::with_capacity(results.len());
-    for result in results {
-        parts.push(result?);
-    }
-    mesh.triangles
-        .reserve(parts.iter().map(|p| p.triangles.len()).sum());
-    for part in parts {
-        mesh.positions.extend_from_slice(&part.positions);
-        mesh.triangles.extend_from_slice(&part.triangles);
+    let vertices: usize = parsed.iter().map(|c| c.mesh.positions.len()).sum();
+    let triangles: usize = parsed.iter().map(|c| c.mesh.triangles.len()).sum();
+    let mut mesh = ObjMesh::default();
+    let (mut first_line, mut base) = (1, 0);
+    for (text, chunk) in chunks.iter().zip(parsed) {
+        let chunk = match chunk.stop {
+            Some(Stop::Error { .. }) | None if chunk.min_base <= base => chunk,
+            _ => parse_chunk(text, Some(base)),
+        };
+        if let Some(stop) = chunk.stop {
+            return Err(stop.into_error(path, first_line));
+        }
+        first_line += chunk.newlines;
+        base += chunk.mesh.positions.len();
+        if mesh.positions.is_empty() && mesh.triangles.is_empty() {
+            mesh = chunk.mesh;
+            mesh.positions
+                .reserve_exact(vertices.saturating_sub(mesh.positions.len()));
+            mesh.triangles
+                .reserve_exact(triangles.saturating_sub(mesh.triangles.len()));
+        } else {
+            mesh.positions.extend_from_slice(&chunk.mesh.positions);
+            mesh.triangles.extend_from_slice(&chunk.mesh.triangles);
+        }
     }
     Ok(mesh)
 }
 
-/// Newlines, and lines that are `v` records, in `chunk`.
-fn count_lines_and_vertices(chunk: &[u8]) -> (usize, usize) {
-    let (mut lines, mut vertices, mut start) = (0, 0, 0);
-    for nl in memchr::memchr_iter(b'\n', chunk) {
-        vertices += usize::from(first_field(&chunk[start..nl]).0 == b"v");
-        lines += 1;
-        start = nl + 1;
+/// Why a chunk stopped early.
+#[derive(Debug)]
+enum Stop {
+    /// A bad line, counted from the chunk's first (0).
+    Error { line: usize, message: String },
+    /// A relative index needs the vertices before the chunk to be known.
+    NeedsBase,
+}
+
+impl Stop {
+    fn into_error(self, path: &Path, first_line: usize) -> IoError {
+        let (line, message) = match self {
+            Stop::Error { line, message } => (Some(first_line + line), message),
+            Stop::NeedsBase => (None, "a parsing thread stopped unexpectedly".into()),
+        };
+        IoError::Parse {
+            path: path.to_owned(),
+            line,
+            message,
+        }
     }
-    vertices += usize::from(first_field(&chunk[start..]).0 == b"v");
-    (lines, vertices)
+}
+
+/// What one chunk gave.
+#[derive(Debug, Default)]
+struct Chunk {
+    mesh: ObjMesh,
+    /// Newlines in the chunk, when it was read to its end.
+    newlines: usize,
+    /// The fewest vertices that must precede the chunk for its face indices to exist.
+    min_base: usize,
+    stop: Option<Stop>,
+}
+
+/// Parses one chunk; `base` is the number of vertices before it, if known.
+fn parse_chunk(text: &[u8], base: Option<usize>) -> Chunk {
+    let mut parser = ChunkParser {
+        text,
+        base,
+        mesh: ObjMesh {
+            // A cheap guess from the size (a `v` line is about 35 bytes, an
+            // `f` line about 20, and a mesh has twice as many faces as
+            // vertices): growing the vectors once costs more than the slack.
+            positions: Vec::with_capacity(text.len() / 64),
+            triangles: Vec::with_capacity(text.len() / 32),
+        },
+        min_base: 0,
+        polygon: Vec::new(),
+    };
+    let (lines, stop) = match parser.run() {
+        Ok(lines) => (lines, None),
+        Err(stop) => (0, Some(stop)),
+    };
+    let unterminated = usize::from(text.last().is_some_and(|&b| b != b'\n'));
+    Chunk {
+        newlines: lines.saturating_sub(unterminated),
+        min_base: parser.min_base,
+        stop,
+        mesh: parser.mesh,
+    }
+}
+
+struct ChunkParser<'a> {
+    text: &'a [u8],
+    base: Option<usize>,
+    mesh: ObjMesh,
+    min_base: usize,
+    /// The general path's corners, kept to avoid an allocation per face.
+    polygon: Vec<u32>,
+}
+
+/// Blanks between fields on the fast path.
+#[inline(always)]
+fn is_blank(b: Option<&u8>) -> bool {
+    matches!(b, Some(b' ' | b'\t'))
+}
+
+#[inline(always)]
+fn skip_blanks(text: &[u8], mut i: usize) -> usize {
+    while is_blank(text.get(i)) {
+        i += 1;
+    }
+    i
+}
+
+/// After the last field at `i`: blanks, an optional `\r`, then a newline or
+/// the end. The index past the line, or `None` if something else follows.
+#[inline(always)]
+fn line_end(text: &[u8], i: usize) -> Option<usize> {
+    let i = skip_blanks(text, i);
+    match text.get(i) {
+        None => Some(i),
+        Some(b'\n') => Some(i + 1),
+        Some(b'\r') => match text.get(i + 1) {
+            None => Some(i + 1),
+            Some(b'\n') => Some(i + 2),
+            Some(_) => None,
+        },
+        Some(_) => None,
+    }
+}
+
+impl ChunkParser<'_> {
+    /// Parses every line; the number of lines read.
+    fn run(&mut self) -> Result<usize, Stop> {
+        let text = self.text;
+        let (mut i, mut line) = (0, 0);
+        while let Some(&first) = text.get(i) {
+            i = match first {
+                b'\n' => i + 1,
+                b'v' | b'f' => match text.get(i + 1) {
+                    Some(b' ' | b'\t') => {
+                        let fast = if first == b'v' {
+                            self.fast_vertex(i + 2)
+                        } else {
+                            self.fast_face(i + 2)
+                        };
+                        match fast {
+                            Some(next) => next,
+                            None => self.general_line(i, line)?,
+                        }
+                    }
+                    // `v` alone, `v#...`, `v\r`: the general path says what is wrong.
+                    None | Some(b'\n' | b'\r' | b'\x0c' | b'#') => self.general_line(i, line)?,
+                    // A longer keyword (`vt`, `vn`, `fo`...).
+                    Some(_) => self.skip_line(i, line)?,
+                },
+                b' ' | b'\t' | b'\r' | b'\x0c' => self.general_line(i, line)?,
+                _ => self.skip_line(i, line)?,
+            };
+            line += 1;
+        }
+        Ok(line)
+    }
+
+    /// `x y z` at `i` in the plain form; the index past the line.
+    #[inline(always)]
+    fn fast_vertex(&mut self, i: usize) -> Option<usize> {
+        let t = self.text;
+        let (x, i) = scan_f32(t, skip_blanks(t, i))?;
+        if !is_blank(t.get(i)) {
+            return None;
+        }
+        let (y, i) = scan_f32(t, skip_blanks(t, i))?;
+        if !is_blank(t.get(i)) {
+            return None;
+        }
+        let (z, i) = scan_f32(t, skip_blanks(t, i))?;
+        let next = line_end(t, i)?;
+        self.mesh.positions.push(Vec3::new(x, y, z));
+        Some(next)
+    }
+
+    /// Positive corners at `i`, each optionally followed by `/...`; the index past the line.
+    #[inline(always)]
+    fn fast_face(&mut self, i: usize) -> Option<usize> {
+        let t = self.text;
+        let local = self.mesh.positions.len();
+        let limit = self.base.map_or(u64::MAX, |b| (b + local) as u64);
+        let mut corners = [0u32; FAST_CORNERS];
+        let mut n = 0;
+        let mut largest = 0u64;
+        let mut j = skip_blanks(t, i);
+        let next = loop {
+            let (index, digits) = scan_digits(t, j)?;
+            if digits == 0 || index == 0 || index > limit || n == FAST_CORNERS {
+                return None;
+            }
+            j += digits;
+            if t.get(j) == Some(&b'/') {
+                j = skip_corner_rest(t, j)?;
+            }
+            corners[n] = (index - 1) as u32;
+            n += 1;
+            largest = largest.max(index);
+            let k = skip_blanks(t, j);
+            match t.get(k) {
+                None => break k,
+                Some(b'\n') => break k + 1,
+                Some(b'\r') => break line_end(t, k)?,
+                Some(_) if k > j => j = k,
+                Some(_) => return None,
+            }
+        };
+        if n < 3 {
+            return None;
+        }
+        self.min_base = self.min_base.max((largest as usize).saturating_sub(local));
+        let c = &corners[..n];
+        for k in 1..n - 1 {
+            self.mesh.triangles.push([c[0], c[k], c[k + 1]]);
+        }
+        Some(next)
+    }
+
+    /// The end of the line starting at `i`.
+    #[inline]
+    fn end_of_line(&self, i: usize) -> usize {
+        memchr::memchr(b'\n', &self.text[i..]).map_or(self.text.len(), |n| i + n)
+    }
+
+    /// A line that is neither `v` nor `f`: only its encoding is checked.
+    fn skip_line(&self, i: usize, line: usize) -> Result<usize, Stop> {
+        let end = self.end_of_line(i);
+        check_utf8(&self.text[i..end], line)?;
+        Ok(end + 1)
+    }
+
+    /// Any line, field by field, as `str::parse` reads each field.
+    #[cold]
+    fn general_line(&mut self, i: usize, line: usize) -> Result<usize, Stop> {
+        let end = self.end_of_line(i);
+        let bytes = &self.text[i..end];
+        check_utf8(bytes, line)?;
+        let at_line = |message: String| Stop::Error { line, message };
+        let (keyword, rest) = first_field(bytes);
+        match keyword {
+            b"v" => parse_vertex(rest, &mut self.mesh.positions).map_err(at_line)?,
+            b"f" => {
+                let local = self.mesh.positions.len();
+                let limit = self.base.map(|b| (b + local) as i64);
+                let largest = parse_face(rest, limit, &mut self.polygon).map_err(|e| match e {
+                    FaceError::Message(m) => at_line(m),
+                    FaceError::Relative => Stop::NeedsBase,
+                })?;
+                self.min_base = self.min_base.max(largest.saturating_sub(local));
+                let p = &self.polygon;
+                for k in 1..p.len() - 1 {
+                    self.mesh.triangles.push([p[0], p[k], p[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+        Ok(end + 1)
+    }
+}
+
+/// Past the `/texture/normal` part of a corner at `j` (a `/`), or `None` for
+/// anything the general path must see (a comment, a form feed, non-ASCII).
+#[inline(always)]
+fn skip_corner_rest(text: &[u8], mut j: usize) -> Option<usize> {
+    while let Some(&b) = text.get(j) {
+        match b {
+            b' ' | b'\t' | b'\r' | b'\n' => break,
+            b'#' | b'\x0c' | 0x80.. => return None,
+            _ => j += 1,
+        }
+    }
+    Some(j)
+}
+
+fn check_utf8(line: &[u8], at: usize) -> Result<(), Stop> {
+    if line.is_ascii() || std::str::from_utf8(line).is_ok() {
+        Ok(())
+    } else {
+        Err(Stop::Error {
+            line: at,
+            message: "the line is not valid UTF-8".into(),
+        })
+    }
 }
 
 /// A field ends at ASCII whitespace (as `split_ascii_whitespace` has it) or a comment.
@@ -187,49 +424,6 @@ impl<'a> Iterator for Fields<'a> {
     }
 }
 
-/// Parses one chunk whose first line is `first_line` and which `vertex_base` vertices precede.
-fn parse_chunk(
-    text: &[u8],
-    path: &Path,
-    first_line: usize,
-    vertex_base: usize,
-    mesh: &mut ObjMesh,
-) -> Result<(), IoError> {
-    let mut polygon: Vec<u32> = Vec::with_capacity(8);
-    let mut line_no = first_line;
-    let mut start = 0;
-    while start <= text.len() {
-        let end = memchr::memchr(b'\n', &text[start..]).map_or(text.len(), |i| start + i);
-        let (keyword, rest) = first_field(&text[start..end]);
-        match keyword {
-            b"v" => parse_vertex(rest, &mut mesh.positions)
-                .map_err(|message| parse_error(path, line_no, message))?,
-            b"f" => {
-                let count = (vertex_base + mesh.positions.len()) as i64;
-                parse_face(rest, count, &mut polygon)
-                    .map_err(|message| parse_error(path, line_no, message))?;
-                for k in 1..polygon.len() - 1 {
-                    mesh.triangles
-                        .push([polygon[0], polygon[k], polygon[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-        start = end + 1;
-        line_no += 1;
-    }
-    Ok(())
-}
-
-fn parse_error(path: &Path, line: usize, message: String) -> IoError {
-    IoError::Parse {
-        path: path.to_owned(),
-        line: Some(line),
-        message,
-    }
-}
-
-#[inline]
 fn parse_vertex(rest: &[u8], positions: &mut Vec<Vec3>) -> Result<(), String> {
     let mut fields = Fields(rest);
     let mut xyz = [0.0f32; 3];
@@ -248,38 +442,54 @@ fn parse_vertex(rest: &[u8], positions: &mut Vec<Vec3>) -> Result<(), String> {
     Ok(())
 }
 
-/// The corners of one face as 0-based indices into the `count` vertices read so far.
-#[inline]
-fn parse_face(rest: &[u8], count: i64, polygon: &mut Vec<u32>) -> Result<(), String> {
+enum FaceError {
+    Message(String),
+    /// A negative index while the vertex count is unknown.
+    Relative,
+}
+
+/// The corners of one face as 0-based indices, into `polygon`. `count` is
+/// the number of vertices read so far when known; without it, indices are
+/// not checked. Returns the largest 1-based index, for the caller's check.
+fn parse_face(rest: &[u8], count: Option<i64>, polygon: &mut Vec<u32>) -> Result<usize, FaceError> {
     polygon.clear();
+    let mut largest = 0;
     for corner in Fields(rest) {
         let text = memchr::memchr(b'/', corner).map_or(corner, |i| &corner[..i]);
         let index = parse_i64(text).ok_or_else(|| {
-            format!(
+            FaceError::Message(format!(
                 "face index `{}` is not an integer",
                 String::from_utf8_lossy(corner)
-            )
+            ))
         })?;
         // OBJ indices are 1-based; negative ones count back from the last vertex.
-        let resolved = match index {
-            i if i > 0 => i - 1,
-            i if i < 0 => count + i,
-            _ => return Err("face index 0 is invalid (OBJ indices start at 1)".into()),
+        let resolved = match (index, count) {
+            (0, _) => {
+                return Err(FaceError::Message(
+                    "face index 0 is invalid (OBJ indices start at 1)".into(),
+                ));
+            }
+            (i, _) if i > 0 => i - 1,
+            (i, Some(count)) => count + i,
+            (_, None) => return Err(FaceError::Relative),
         };
-        if resolved < 0 || resolved >= count {
-            return Err(format!(
+        if let Some(count) = count
+            && (resolved < 0 || resolved >= count)
+        {
+            return Err(FaceError::Message(format!(
                 "face index {index} refers to a vertex that does not exist ({count} vertices so far)"
-            ));
+            )));
         }
+        largest = largest.max(resolved as usize + 1);
         polygon.push(resolved as u32);
     }
     if polygon.len() < 3 {
-        return Err(format!(
+        return Err(FaceError::Message(format!(
             "face has {} corners; at least 3 are needed",
             polygon.len()
-        ));
+        )));
     }
-    Ok(())
+    Ok(largest)
 }
 
 #[cfg(test)]
@@ -295,5 +505,25 @@ mod tests {
         assert_eq!(chunks.len(), 4);
         assert_eq!(chunks.concat(), text);
         assert!(chunks[..3].iter().all(|c| c.ends_with(b"\n")));
+    }
+
+    #[test]
+    fn a_chunk_without_its_base_defers_index_checks() {
+        let chunk = parse_chunk(b"v 0 0 0\nf 1 2 5\nf 3/1 4//2 2/2/2\n", None);
+        assert!(chunk.stop.is_none());
+        assert_eq!(chunk.mesh.triangles, vec![[0, 1, 4], [2, 3, 1]]);
+        // Index 5 needs 4 vertices before the chunk's first.
+        assert_eq!(chunk.min_base, 4);
+        assert_eq!(chunk.newlines, 3);
+        let chunk = parse_chunk(b"v 0 0 0\nf 1 2 -1\n", None);
+        assert!(matches!(chunk.stop, Some(Stop::NeedsBase)));
+        let chunk = parse_chunk(b"v 0 0 0\nf 1 2 5\n", Some(4));
+        assert!(chunk.stop.is_none());
+        let chunk = parse_chunk(b"v 0 0 0\nf 1 2 5\n", Some(3));
+        assert!(
+            matches!(&chunk.stop, Some(Stop::Error { line: 1, message }) if message.contains("(4 vertices so far)")),
+            "{:?}",
+            chunk.stop
+        );
     }
 }

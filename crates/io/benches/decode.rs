@@ -370,6 +370,7 @@ fn obj_frame(c: &mut Criterion) {
         "decode: obj_frame_parse is {:.2} MB, {expected} triangles; {threads} threads",
         bytes.len() as f64 / 1e6
     );
+    report_cpu_throughput(bytes, expected, path);
     let mut group = c.benchmark_group("obj_frame_parse");
     group.throughput(Throughput::Bytes(bytes.len() as u64));
     group.bench_function("voltrack_1_thread", |b| {
@@ -402,6 +403,58 @@ fn obj_frame(c: &mut Criterion) {
         });
     });
     group.finish();
+}
+
+/// Nanoseconds this thread has run on a core (Linux: `/proc/thread-self/schedstat`).
+fn thread_cpu_ns() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    stat.split_whitespace().next()?.parse().ok()
+}
+
+/// MB per second of the thread's own core time, for one-thread parsers: on a
+/// shared machine wall time also counts the time other processes had the core.
+fn report_cpu_throughput(bytes: &[u8], expected: usize, path: &Path) {
+    const RUNS: usize = 40;
+    let parsers: [(&str, &dyn Fn() -> usize); 3] = [
+        ("voltrack_1_thread", &|| {
+            voltrack_io::obj::parse_obj_threads(black_box(bytes), path, 1)
+                .expect("parses")
+                .triangles
+                .len()
+        }),
+        ("line_by_line", &|| {
+            obj_reference::parse_obj_line_by_line(black_box(bytes), path)
+                .expect("parses")
+                .triangles
+                .len()
+        }),
+        ("tobj", &|| {
+            let (models, _) =
+                tobj::load_obj_buf(&mut black_box(bytes), &tobj::GPU_LOAD_OPTIONS, |_| {
+                    Err(tobj::LoadError::OpenFileFailed)
+                })
+                .expect("tobj parses");
+            models[0].mesh.indices.len() / 3
+        }),
+    ];
+    for (name, parse) in parsers {
+        assert_eq!(parse(), expected);
+        let (Some(cpu0), wall0) = (thread_cpu_ns(), std::time::Instant::now()) else {
+            return;
+        };
+        for _ in 0..RUNS {
+            assert_eq!(parse(), expected);
+        }
+        let wall = wall0.elapsed().as_secs_f64();
+        let cpu = (thread_cpu_ns().unwrap_or(cpu0) - cpu0) as f64 * 1e-9;
+        let mb = (RUNS * bytes.len()) as f64 / 1e6;
+        eprintln!(
+            "decode: obj_frame_parse/{name}: {:.0} MB per core-second ({:.0} MB/s wall, {:.0} % of a core)",
+            mb / cpu.max(1e-9),
+            mb / wall,
+            100.0 * cpu / wall
+        );
+    }
 }
 
 criterion_group!(benches, decode, obj_frame);

@@ -105,18 +105,29 @@ fn leading_digits(word: u64) -> usize {
     ((high | plus6).trailing_zeros() / 8) as usize
 }
 
-/// The value of the lowest `n` (1 to 8) digit bytes of `word`.
+/// The value of the lowest `n` (0 to 8) digit bytes of `word`.
 #[inline(always)]
 fn digits_value(word: u64, n: usize) -> u64 {
     // Digit values, the first digit lowest, shifted up so that the missing
-    // leading digits read as zeros; then pairs, quads and the whole word.
-    let v = word.wrapping_sub(0x3030_3030_3030_3030) << (8 * (8 - n));
+    // leading digits read as zeros (all of them when n = 0, where the shift
+    // would be 64); then pairs, quads and the whole word.
+    let keep = 0u64.wrapping_sub(u64::from(n != 0));
+    let v = (word.wrapping_sub(0x3030_3030_3030_3030) << ((64 - 8 * n) & 63)) & keep;
     let v = v.wrapping_mul(10).wrapping_add(v >> 8);
     let v = ((v & 0x00FF_0000_00FF)
         .wrapping_mul(100 + (1_000_000 << 32))
         .wrapping_add(((v >> 16) & 0x00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32))))
         >> 32;
     v & 0xFFFF_FFFF
+}
+
+/// The digits among the eight bytes at `bytes[i..]`: their value and count
+/// (8 when the run may go on).
+#[inline(always)]
+pub(crate) fn scan_digit_word(bytes: &[u8], i: usize) -> (u64, usize) {
+    let word = load8(bytes, i);
+    let n = leading_digits(word);
+    (digits_value(word, n), n)
 }
 
 /// The run of ASCII digits at `bytes[i..]`: its value and length, or `None`
@@ -146,8 +157,49 @@ pub(crate) fn scan_digits(bytes: &[u8], i: usize) -> Option<(u64, usize)> {
 /// as `str::parse` rounds it, and the index just past it; `None` for any other
 /// spelling (the caller then parses the field the general way). The byte
 /// after the number is the caller's to check.
-#[inline]
+#[inline(always)]
 pub(crate) fn scan_f32(bytes: &[u8], i: usize) -> Option<(f32, usize)> {
+    // The usual shape, up to 7 digits, a point and up to 11 digits, is read
+    // with one word for the whole part and two for the fraction, with few
+    // branches: the sign and digit counts vary from number to number and
+    // would be mispredicted.
+    let negative = bytes.get(i) == Some(&b'-');
+    let start = i + usize::from(negative);
+    let word = load8(bytes, start);
+    let whole_digits = leading_digits(word);
+    if whole_digits == 8 {
+        return scan_f32_long(bytes, i);
+    }
+    let whole = digits_value(word, whole_digits);
+    let point = start + whole_digits;
+    let (mantissa, fraction_digits, end) = if bytes.get(point) == Some(&b'.') {
+        let first = load8(bytes, point + 1);
+        let n1 = leading_digits(first);
+        let second = load8(bytes, point + 9);
+        let n2 = leading_digits(second) * usize::from(n1 == 8);
+        let n = n1 + n2;
+        if n > MAX_FRACTION_DIGITS || whole_digits + n == 0 {
+            return None;
+        }
+        let fraction = digits_value(first, n1) * POW10_U64[n2] + digits_value(second, n2);
+        // Below 10^7 · 10^11 + 10^11: no overflow.
+        (whole * POW10_U64[n] + fraction, n, point + 1 + n)
+    } else if whole_digits == 0 {
+        return None;
+    } else {
+        (whole, 0, point)
+    };
+    if mantissa >= 1 << 53 {
+        return None;
+    }
+    let magnitude = (mantissa as f64 / POW10_F64[fraction_digits]) as f32;
+    let sign = u32::from(negative) << 31;
+    Some((f32::from_bits(magnitude.to_bits() | sign), end))
+}
+
+/// [`scan_f32`] for a whole part of 8 digits or more.
+#[cold]
+fn scan_f32_long(bytes: &[u8], i: usize) -> Option<(f32, usize)> {
     let negative = bytes.get(i) == Some(&b'-');
     let mut j = i + usize::from(negative);
     let (whole, whole_digits) = scan_digits(bytes, j)?;

@@ -27,7 +27,7 @@ use glam::Vec3;
 
 use super::ObjMesh;
 use crate::IoError;
-use crate::formats::numbers::{parse_f32, parse_i64, scan_digits, scan_f32};
+use crate::formats::numbers::{parse_f32, parse_i64, scan_digit_word, scan_f32};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
 const MIN_BYTES_PER_THREAD: usize = 128 * 1024;
@@ -195,15 +195,21 @@ struct ChunkParser<'a> {
     polygon: Vec<u32>,
 }
 
+/// The byte at `i`, or 0 past the end (callers tell a NUL byte from the end by `i`).
+#[inline(always)]
+fn byte(text: &[u8], i: usize) -> u8 {
+    text.get(i).copied().unwrap_or(0)
+}
+
 /// Blanks between fields on the fast path.
 #[inline(always)]
-fn is_blank(b: Option<&u8>) -> bool {
-    matches!(b, Some(b' ' | b'\t'))
+fn is_blank(b: u8) -> bool {
+    b == b' ' || b == b'\t'
 }
 
 #[inline(always)]
 fn skip_blanks(text: &[u8], mut i: usize) -> usize {
-    while is_blank(text.get(i)) {
+    while is_blank(byte(text, i)) {
         i += 1;
     }
     i
@@ -214,16 +220,22 @@ fn skip_blanks(text: &[u8], mut i: usize) -> usize {
 #[inline(always)]
 fn line_end(text: &[u8], i: usize) -> Option<usize> {
     let i = skip_blanks(text, i);
-    match text.get(i) {
-        None => Some(i),
-        Some(b'\n') => Some(i + 1),
-        Some(b'\r') => match text.get(i + 1) {
-            None => Some(i + 1),
-            Some(b'\n') => Some(i + 2),
-            Some(_) => None,
-        },
-        Some(_) => None,
+    let i = i + usize::from(byte(text, i) == b'\r');
+    if byte(text, i) == b'\n' {
+        Some(i + 1)
+    } else if i >= text.len() {
+        Some(i)
+    } else {
+        None
     }
+}
+
+/// A run of digits at `j` read as a face index: its value (0 if there is no
+/// digit) and length, or `None` for 8 digits or more (left to the general path).
+#[inline(always)]
+fn scan_index(text: &[u8], j: usize) -> Option<(u64, usize)> {
+    let (value, n) = scan_digit_word(text, j);
+    (n < 8).then_some((value, n))
 }
 
 impl ChunkParser<'_> {
@@ -264,11 +276,11 @@ impl ChunkParser<'_> {
     fn fast_vertex(&mut self, i: usize) -> Option<usize> {
         let t = self.text;
         let (x, i) = scan_f32(t, skip_blanks(t, i))?;
-        if !is_blank(t.get(i)) {
+        if !is_blank(byte(t, i)) {
             return None;
         }
         let (y, i) = scan_f32(t, skip_blanks(t, i))?;
-        if !is_blank(t.get(i)) {
+        if !is_blank(byte(t, i)) {
             return None;
         }
         let (z, i) = scan_f32(t, skip_blanks(t, i))?;
@@ -282,39 +294,46 @@ impl ChunkParser<'_> {
     fn fast_face(&mut self, i: usize) -> Option<usize> {
         let t = self.text;
         let local = self.mesh.positions.len();
+        // Without a base, any index may exist: `min_base` is checked at the join.
         let limit = self.base.map_or(u64::MAX, |b| (b + local) as u64);
         let mut corners = [0u32; FAST_CORNERS];
         let mut n = 0;
         let mut largest = 0u64;
         let mut j = skip_blanks(t, i);
         let next = loop {
-            let (index, digits) = scan_digits(t, j)?;
-            if digits == 0 || index == 0 || index > limit || n == FAST_CORNERS {
+            let (index, digits) = scan_index(t, j)?;
+            // No digit reads as index 0, which wraps past every limit.
+            if index.wrapping_sub(1) >= limit || n == FAST_CORNERS {
                 return None;
             }
             j += digits;
-            if t.get(j) == Some(&b'/') {
+            if byte(t, j) == b'/' {
                 j = skip_corner_rest(t, j)?;
             }
             corners[n] = (index - 1) as u32;
             n += 1;
             largest = largest.max(index);
+            // Another corner after blanks, or the end of the line. (Tests, not
+            // a `match`: a jump table here is mispredicted at every corner.)
             let k = skip_blanks(t, j);
-            match t.get(k) {
-                None => break k,
-                Some(b'\n') => break k + 1,
-                Some(b'\r') => break line_end(t, k)?,
-                Some(_) if k > j => j = k,
-                Some(_) => return None,
+            if k > j && byte(t, k).is_ascii_digit() {
+                j = k;
+            } else {
+                break line_end(t, k)?;
             }
         };
         if n < 3 {
             return None;
         }
         self.min_base = self.min_base.max((largest as usize).saturating_sub(local));
-        let c = &corners[..n];
-        for k in 1..n - 1 {
-            self.mesh.triangles.push([c[0], c[k], c[k + 1]]);
+        if n == 3 {
+            self.mesh.triangles.push([corners[0], corners[1], corners[2]]);
+        } else {
+            for k in 1..n - 1 {
+                self.mesh
+                    .triangles
+                    .push([corners[0], corners[k], corners[k + 1]]);
+            }
         }
         Some(next)
     }

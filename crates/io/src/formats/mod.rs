@@ -7,6 +7,7 @@
 pub mod alembic;
 mod file_buffer;
 pub mod gltf;
+mod lines;
 mod numbers;
 pub mod obj;
 pub mod open;

@@ -27,7 +27,8 @@ use glam::Vec3;
 
 use super::ObjMesh;
 use crate::IoError;
-use crate::formats::numbers::{parse_f32, parse_i64, scan_digit_word, scan_f32};
+use crate::formats::lines::{byte, is_blank, line_end, scan_index, skip_blanks};
+use crate::formats::numbers::{parse_f32, parse_i64, scan_f32};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
 const MIN_BYTES_PER_THREAD: usize = 128 * 1024;
@@ -193,49 +194,6 @@ struct ChunkParser<'a> {
     min_base: usize,
     /// The general path's corners, kept to avoid an allocation per face.
     polygon: Vec<u32>,
-}
-
-/// The byte at `i`, or 0 past the end (callers tell a NUL byte from the end by `i`).
-#[inline(always)]
-fn byte(text: &[u8], i: usize) -> u8 {
-    text.get(i).copied().unwrap_or(0)
-}
-
-/// Blanks between fields on the fast path.
-#[inline(always)]
-fn is_blank(b: u8) -> bool {
-    b == b' ' || b == b'\t'
-}
-
-#[inline(always)]
-fn skip_blanks(text: &[u8], mut i: usize) -> usize {
-    while is_blank(byte(text, i)) {
-        i += 1;
-    }
-    i
-}
-
-/// After the last field at `i`: blanks, an optional `\r`, then a newline or
-/// the end. The index past the line, or `None` if something else follows.
-#[inline(always)]
-fn line_end(text: &[u8], i: usize) -> Option<usize> {
-    let i = skip_blanks(text, i);
-    let i = i + usize::from(byte(text, i) == b'\r');
-    if byte(text, i) == b'\n' {
-        Some(i + 1)
-    } else if i >= text.len() {
-        Some(i)
-    } else {
-        None
-    }
-}
-
-/// A run of digits at `j` read as a face index: its value (0 if there is no
-/// digit) and length, or `None` for 8 digits or more (left to the general path).
-#[inline(always)]
-fn scan_index(text: &[u8], j: usize) -> Option<(u64, usize)> {
-    let (value, n) = scan_digit_word(text, j);
-    (n < 8).then_some((value, n))
 }
 
 impl ChunkParser<'_> {

@@ -31,6 +31,10 @@ use glam::Vec3;
 use crate::IoError;
 use crate::formats::numbers::{parse_f32, parse_f64};
 
+mod ascii_fast;
+
+use ascii_fast::Plan;
+
 /// How the body of a written PLY file is encoded.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum PlyEncoding {
@@ -798,19 +802,20 @@ fn parse_ascii(
     header: &Header,
     roles: &[Role],
     out: &mut Builder,
+    fast: bool,
 ) -> Result<(), IoError> {
     let mut pos = header.body_offset;
     let mut line_no = header.body_line - 1;
     // The next line holding any value, with its number.
-    let mut next_line = |pos: &mut usize| -> Option<(usize, &[u8])> {
+    let next_line = |pos: &mut usize, line_no: &mut usize| -> Option<(usize, &[u8])> {
         while *pos < bytes.len() {
             let rest = &bytes[*pos..];
             let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
             *pos += (end + 1).min(rest.len());
-            line_no += 1;
+            *line_no += 1;
             let line = &rest[..end];
             if !line.iter().all(u8::is_ascii_whitespace) {
-                return Some((line_no, line));
+                return Some((*line_no, line));
             }
         }
         None
@@ -818,8 +823,45 @@ fn parse_ascii(
     for (element, &role) in header.elements.iter().zip(roles) {
         check_count(element, role, header.format, bytes.len() - pos, out.path)?;
         reserve(out, role, element.count);
+        let plan = if fast {
+            Plan::for_element(element, role)
+        } else {
+            Plan::General
+        };
         for index in 0..element.count {
-            let Some((line, text)) = next_line(&mut pos) else {
+            // The plain form first; any other line takes the general path below.
+            match plan {
+                Plan::Vertex { values, xyz } => {
+                    if let Some((p, next)) = ascii_fast::vertex(bytes, pos, values, xyz) {
+                        out.mesh.positions.push(p);
+                        (pos, line_no) = (next, line_no + 1);
+                        continue;
+                    }
+                }
+                Plan::Face {
+                    max_count,
+                    max_index,
+                } => {
+                    if let Some((corners, n, next)) =
+                        ascii_fast::face(bytes, pos, max_count, max_index)
+                    {
+                        line_no += 1;
+                        let mut values = corners[..n].iter();
+                        out.face(index, n, || Ok(values.next().map_or(0, |&v| v as i64)))
+                            .map_err(|message| {
+                                parse_error(
+                                    out.path,
+                                    Some(line_no),
+                                    format!("{} {index}: {message}", element.name),
+                                )
+                            })?;
+                        pos = next;
+                        continue;
+                    }
+                }
+                Plan::General => {}
+            }
+            let Some((line, text)) = next_line(&mut pos, &mut line_no) else {
                 return Err(parse_error(
                     out.path,
                     None,
@@ -847,7 +889,7 @@ fn parse_ascii(
             out.vertex_count = Some(element.count);
         }
     }
-    if let Some((line, _)) = next_line(&mut pos) {
+    if let Some((line, _)) = next_line(&mut pos, &mut line_no) {
         return Err(parse_error(
             out.path,
             Some(line),
@@ -859,6 +901,11 @@ fn parse_ascii(
 
 /// Parses a PLY file's bytes; `path` is used in errors only.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<PlyMesh, IoError> {
+    parse_ply_with(bytes, path, true)
+}
+
+/// [`parse_ply`], with the ASCII fast path (`fast`) or without it, for tests.
+fn parse_ply_with(bytes: &[u8], path: &Path, fast: bool) -> Result<PlyMesh, IoError> {
     let header = parse_header(bytes, path)?;
     let roles = roles(&header, path)?;
     let mut out = Builder {
@@ -868,7 +915,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<PlyMesh, IoError> {
         path,
     };
     match header.format {
-        Format::Ascii => parse_ascii(bytes, &header, &roles, &mut out)?,
+        Format::Ascii => parse_ascii(bytes, &header, &roles, &mut out, fast)?,
         Format::LittleEndian | Format::BigEndian => parse_binary(bytes, &header, &roles, &mut out)?,
     }
     out.finish()
@@ -876,11 +923,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<PlyMesh, IoError> {
 
 /// Reads one PLY file.
 pub fn read_ply(path: &Path) -> Result<PlyMesh, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    parse_ply(&bytes, path)
+    crate::formats::file_buffer::with_file_bytes(path, |bytes| parse_ply(bytes, path))
 }
 
 /// A PLY file for a mesh: `float` coordinates (ASCII ones at full precision,

@@ -65,9 +65,8 @@ pub(crate) fn parse_f64(text: &[u8]) -> Option<f64> {
 const MAX_FRACTION_DIGITS: usize = 11;
 
 /// Powers of ten exact in `f64`, for the plain decimal path.
-const POW10_F64: [f64; MAX_FRACTION_DIGITS + 1] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11,
-];
+const POW10_F64: [f64; MAX_FRACTION_DIGITS + 1] =
+    [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11];
 
 const POW10_U64: [u64; 20] = {
     let mut p = [1u64; 20];
@@ -105,20 +104,34 @@ fn leading_digits(word: u64) -> usize {
     ((high | plus6).trailing_zeros() / 8) as usize
 }
 
-/// The value of the lowest `n` (0 to 8) digit bytes of `word`.
+/// Eight `'0'` bytes.
+const ZEROS: u64 = 0x3030_3030_3030_3030;
+
+/// A mask of the lowest `n` (0 to 8) bytes.
 #[inline(always)]
-fn digits_value(word: u64, n: usize) -> u64 {
-    // Digit values, the first digit lowest, shifted up so that the missing
-    // leading digits read as zeros (all of them when n = 0, where the shift
-    // would be 64); then pairs, quads and the whole word.
-    let keep = 0u64.wrapping_sub(u64::from(n != 0));
-    let v = (word.wrapping_sub(0x3030_3030_3030_3030) << ((64 - 8 * n) & 63)) & keep;
+fn low_bytes(n: usize) -> u64 {
+    u64::MAX.checked_shr(64 - 8 * n as u32).unwrap_or(0)
+}
+
+/// The value of eight digit values (0 to 9 each, the first digit lowest).
+#[inline(always)]
+fn eight_digits(v: u64) -> u64 {
+    // Pairs, then quads, then the whole word.
     let v = v.wrapping_mul(10).wrapping_add(v >> 8);
     let v = ((v & 0x00FF_0000_00FF)
         .wrapping_mul(100 + (1_000_000 << 32))
         .wrapping_add(((v >> 16) & 0x00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32))))
         >> 32;
     v & 0xFFFF_FFFF
+}
+
+/// The value of the lowest `n` (0 to 8) digit bytes of `word`.
+#[inline(always)]
+fn digits_value(word: u64, n: usize) -> u64 {
+    // Shifted up so that the missing leading digits read as zeros (all of
+    // them when n = 0, where the shift would be 64).
+    let keep = 0u64.wrapping_sub(u64::from(n != 0));
+    eight_digits((word.wrapping_sub(ZEROS) << ((64 - 8 * n) & 63)) & keep)
 }
 
 /// The digits among the eight bytes at `bytes[i..]`: their value and count
@@ -162,7 +175,8 @@ pub(crate) fn scan_f32(bytes: &[u8], i: usize) -> Option<(f32, usize)> {
     // The usual shape, up to 7 digits, a point and up to 11 digits, is read
     // with one word for the whole part and two for the fraction, with few
     // branches: the sign and digit counts vary from number to number and
-    // would be mispredicted.
+    // would be mispredicted. The fraction is read as exactly 11 digits, zeros
+    // after its last, so the divisor is always 10^11.
     let negative = bytes.get(i) == Some(&b'-');
     let start = i + usize::from(negative);
     let word = load8(bytes, start);
@@ -172,29 +186,32 @@ pub(crate) fn scan_f32(bytes: &[u8], i: usize) -> Option<(f32, usize)> {
     }
     let whole = digits_value(word, whole_digits);
     let point = start + whole_digits;
-    let (mantissa, fraction_digits, end) = if bytes.get(point) == Some(&b'.') {
-        let first = load8(bytes, point + 1);
-        let n1 = leading_digits(first);
-        let second = load8(bytes, point + 9);
-        let n2 = leading_digits(second) * usize::from(n1 == 8);
-        let n = n1 + n2;
-        if n > MAX_FRACTION_DIGITS || whole_digits + n == 0 {
-            return None;
-        }
-        let fraction = digits_value(first, n1) * POW10_U64[n2] + digits_value(second, n2);
-        // Below 10^7 · 10^11 + 10^11: no overflow.
-        (whole * POW10_U64[n] + fraction, n, point + 1 + n)
-    } else if whole_digits == 0 {
-        return None;
-    } else {
-        (whole, 0, point)
-    };
-    if mantissa >= 1 << 53 {
+    let sign = u32::from(negative) << 31;
+    if bytes.get(point) != Some(&b'.') {
+        // Below 10^7: exact in `f32`.
+        return (whole_digits > 0)
+            .then(|| (f32::from_bits((whole as f32).to_bits() | sign), point));
+    }
+    let first = load8(bytes, point + 1);
+    let n1 = leading_digits(first);
+    let second = load8(bytes, point + 9);
+    let n2 = leading_digits(second) * usize::from(n1 == 8);
+    if n2 > MAX_FRACTION_DIGITS - 8 || whole_digits + n1 == 0 {
         return None;
     }
-    let magnitude = (mantissa as f64 / POW10_F64[fraction_digits]) as f32;
-    let sign = u32::from(negative) << 31;
-    Some((f32::from_bits(magnitude.to_bits() | sign), end))
+    let first = eight_digits(first.wrapping_sub(ZEROS) & low_bytes(n1));
+    let s = second.wrapping_sub(ZEROS) & low_bytes(n2);
+    let last3 = (s & 0xFF) * 100 + ((s >> 8) & 0xFF) * 10 + ((s >> 16) & 0xFF);
+    // Below 10^7 · 10^11 + 10^11: no overflow.
+    let mantissa = whole * POW10_U64[MAX_FRACTION_DIGITS] + first * 1000 + last3;
+    if mantissa >= 1 << 53 {
+        return scan_f32_long(bytes, i);
+    }
+    let magnitude = (mantissa as f64 / POW10_F64[MAX_FRACTION_DIGITS]) as f32;
+    Some((
+        f32::from_bits(magnitude.to_bits() | sign),
+        point + 1 + n1 + n2,
+    ))
 }
 
 /// [`scan_f32`] for a whole part of 8 digits or more.
@@ -256,14 +273,27 @@ mod tests {
             assert!(same_f32(scan_whole(t).unwrap(), v), "{t}");
         }
         // Not taken whole: left to the general parser.
-        for t in ["", "-", ".", "+1", "1e3", "inf", "nan", "0.000000000001", "12345678901234567890"] {
+        for t in [
+            "",
+            "-",
+            ".",
+            "+1",
+            "1e3",
+            "inf",
+            "nan",
+            "0.000000000001",
+            "12345678901234567890",
+        ] {
             assert_eq!(scan_whole(t), None, "{t}");
         }
         assert_eq!(scan_f32(b"2.5 x", 0), Some((2.5, 3)));
         assert_eq!(scan_f32(b"v 7", 2), Some((7.0, 3)));
         assert_eq!(scan_digits(b"00123/4", 0), Some((123, 5)));
         assert_eq!(scan_digits(b"x", 0), Some((0, 0)));
-        assert_eq!(scan_digits(b"1234567890123456789", 0), Some((1_234_567_890_123_456_789, 19)));
+        assert_eq!(
+            scan_digits(b"1234567890123456789", 0),
+            Some((1_234_567_890_123_456_789, 19))
+        );
         assert_eq!(scan_digits(b"12345678901234567890", 0), None);
         // Bytes on either side of the digit range.
         assert_eq!(scan_digits(b"/:9\xff", 2), Some((9, 1)));

@@ -285,7 +285,9 @@ impl ChunkParser<'_> {
         }
         self.min_base = self.min_base.max((largest as usize).saturating_sub(local));
         if n == 3 {
-            self.mesh.triangles.push([corners[0], corners[1], corners[2]]);
+            self.mesh
+                .triangles
+                .push([corners[0], corners[1], corners[2]]);
         } else {
             for k in 1..n - 1 {
                 self.mesh
@@ -322,11 +324,14 @@ impl ChunkParser<'_> {
             b"f" => {
                 let local = self.mesh.positions.len();
                 let limit = self.base.map(|b| (b + local) as i64);
-                let largest = parse_face(rest, limit, &mut self.polygon).map_err(|e| match e {
+                let mut largest = 0;
+                let parsed = parse_face(rest, limit, &mut self.polygon, &mut largest);
+                // Before any error: an index before it may be what is really wrong.
+                self.min_base = self.min_base.max(largest.saturating_sub(local));
+                parsed.map_err(|e| match e {
                     FaceError::Message(m) => at_line(m),
                     FaceError::Relative => Stop::NeedsBase,
                 })?;
-                self.min_base = self.min_base.max(largest.saturating_sub(local));
                 let p = &self.polygon;
                 for k in 1..p.len() - 1 {
                     self.mesh.triangles.push([p[0], p[k], p[k + 1]]);
@@ -427,10 +432,15 @@ enum FaceError {
 
 /// The corners of one face as 0-based indices, into `polygon`. `count` is
 /// the number of vertices read so far when known; without it, indices are
-/// not checked. Returns the largest 1-based index, for the caller's check.
-fn parse_face(rest: &[u8], count: Option<i64>, polygon: &mut Vec<u32>) -> Result<usize, FaceError> {
+/// not checked; `largest` is raised to the largest 1-based index read (even
+/// when a later corner fails), for the caller's check.
+fn parse_face(
+    rest: &[u8],
+    count: Option<i64>,
+    polygon: &mut Vec<u32>,
+    largest: &mut usize,
+) -> Result<(), FaceError> {
     polygon.clear();
-    let mut largest = 0;
     for corner in Fields(rest) {
         let text = memchr::memchr(b'/', corner).map_or(corner, |i| &corner[..i]);
         let index = parse_i64(text).ok_or_else(|| {
@@ -457,7 +467,7 @@ fn parse_face(rest: &[u8], count: Option<i64>, polygon: &mut Vec<u32>) -> Result
                 "face index {index} refers to a vertex that does not exist ({count} vertices so far)"
             )));
         }
-        largest = largest.max(resolved as usize + 1);
+        *largest = (*largest).max(resolved as usize + 1);
         polygon.push(resolved as u32);
     }
     if polygon.len() < 3 {
@@ -466,7 +476,7 @@ fn parse_face(rest: &[u8], count: Option<i64>, polygon: &mut Vec<u32>) -> Result
             polygon.len()
         )));
     }
-    Ok(largest)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -492,6 +502,10 @@ mod tests {
         // Index 5 needs 4 vertices before the chunk's first.
         assert_eq!(chunk.min_base, 4);
         assert_eq!(chunk.newlines, 3);
+        // An index read before a later error still counts.
+        let chunk = parse_chunk(b"v 0 0 0\nf 2/2/2 1/1/1", None);
+        assert!(matches!(&chunk.stop, Some(Stop::Error { line: 1, .. })));
+        assert_eq!(chunk.min_base, 1);
         let chunk = parse_chunk(b"v 0 0 0\nf 1 2 -1\n", None);
         assert!(matches!(chunk.stop, Some(Stop::NeedsBase)));
         let chunk = parse_chunk(b"v 0 0 0\nf 1 2 5\n", Some(4));

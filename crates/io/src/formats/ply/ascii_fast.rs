@@ -62,7 +62,12 @@ impl Plan {
 
 /// A vertex line at `pos` with `values` floats; the position and the index past the line.
 #[inline(always)]
-pub(super) fn vertex(bytes: &[u8], pos: usize, values: usize, xyz: [usize; 3]) -> Option<(Vec3, usize)> {
+pub(super) fn vertex(
+    bytes: &[u8],
+    pos: usize,
+    values: usize,
+    xyz: [usize; 3],
+) -> Option<(Vec3, usize)> {
     let mut p = [0.0f32; 3];
     let mut i = skip_blanks(bytes, pos);
     for k in 0..values {
@@ -178,13 +183,26 @@ mod tests {
     /// A header the fast path takes (floats, one list), or one it does not.
     fn header(vertices: usize, faces: usize, variant: usize, faces_first: bool) -> String {
         let (vertex, face) = match variant {
-            0 => ("property float x\nproperty float y\nproperty float z\n", "property list uchar int vertex_indices\n"),
-            1 => ("property float y\nproperty float x\nproperty float nx\nproperty float z\n", "property list uint uint vertex_index\n"),
-            _ => ("property double x\nproperty float y\nproperty float z\n", "property list char short vertex_indices\n"),
+            0 => (
+                "property float x\nproperty float y\nproperty float z\n",
+                "property list uchar int vertex_indices\n",
+            ),
+            1 => (
+                "property float y\nproperty float x\nproperty float nx\nproperty float z\n",
+                "property list uint uint vertex_index\n",
+            ),
+            _ => (
+                "property double x\nproperty float y\nproperty float z\n",
+                "property list char short vertex_indices\n",
+            ),
         };
         let vertex = format!("element vertex {vertices}\n{vertex}");
         let face = format!("element face {faces}\n{face}");
-        let elements = if faces_first { face + &vertex } else { vertex + &face };
+        let elements = if faces_first {
+            face + &vertex
+        } else {
+            vertex + &face
+        };
         format!("ply\nformat ascii 1.0\n{elements}end_header\n")
     }
 
@@ -227,8 +245,14 @@ mod tests {
         let m = parse_ply_with(text.as_bytes(), Path::new("t.ply"), true).unwrap();
         assert_eq!(m.positions[3], glam::Vec3::new(0.5, -0.25, 1.0));
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 1, 2], [0, 2, 3]]);
-        assert_eq!(super::vertex(b"1 2.5 -3\n", 0, 3, [0, 1, 2]).map(|v| v.1), Some(9));
-        assert_eq!(super::face(b"3 0 1 2\r\n", 0, 8, 9).map(|f| (f.1, f.2)), Some((3, 9)));
+        assert_eq!(
+            super::vertex(b"1 2.5 -3\n", 0, 3, [0, 1, 2]).map(|v| v.1),
+            Some(9)
+        );
+        assert_eq!(
+            super::face(b"3 0 1 2\r\n", 0, 8, 9).map(|f| (f.1, f.2)),
+            Some((3, 9))
+        );
         assert_eq!(super::face(b"2 0 1\n", 0, 8, 9), None);
     }
 }

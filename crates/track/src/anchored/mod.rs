@@ -9,11 +9,16 @@
 //!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
 //!   gated by distance and normal, damped towards the prediction), carries
 //!   the point through, snaps it with its normal and re-anchors it.
+//! - Each pair is held to its shape ([`hold`]): a point whose pair's width
+//!   jumps, and which strains the skeleton and jolts more than its partner,
+//!   rode off with another body part; it is put back beside its partner
+//!   and flagged.
 //! - Every carried point gets a confidence from its snap distance,
 //!   registration residual, inlier share and normal agreement.
 
 mod confidence;
 mod history;
+pub mod hold;
 mod icp;
 mod snap;
 mod surface;
@@ -21,6 +26,7 @@ mod transfer;
 
 pub use confidence::{ConfidenceScale, falloff, transfer_confidence};
 pub use history::{HISTORY_FRAMES, MeshHistory, VertexAdjacency};
+pub use hold::{PairShape, lost_side, skeleton_strain};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};

@@ -28,6 +28,9 @@ pub struct TransferSettings {
     /// Frames of the old segment averaged (rigidly aligned) to take noise
     /// off the point's last position before carrying it.
     pub denoise_frames: usize,
+    /// Radius of the coarse patch fitted first when the old segment has a
+    /// single frame, as a multiple of `patch_radius` (1 or less: none).
+    pub coarse_patch_factor: f32,
 }
 
 impl TransferSettings {
@@ -52,6 +55,7 @@ impl TransferSettings {
             snap_min_cos: 0.3,
             snap_search: 0.015 * s,
             denoise_frames: 3,
+            coarse_patch_factor: 2.0,
         }
     }
 }
@@ -230,28 +234,73 @@ pub fn transfer_point(
         .iter()
         .map(|&v| vertex_normal(newest, old.adjacency, v))
         .collect();
-    let register = |prediction: &RigidMotion| -> (RigidMotion, IcpFit) {
-        let source: Vec<(Vec3, Vec3)> = now
+    let register = |points: &[Vec3],
+                    normals: &[Vec3],
+                    icp: &IcpSettings,
+                    prediction: &RigidMotion|
+     -> (RigidMotion, IcpFit) {
+        let source: Vec<(Vec3, Vec3)> = points
             .iter()
-            .zip(&normals)
+            .zip(normals)
             .filter(|(_, n)| **n != Vec3::ZERO)
             .map(|(&p, &n)| (prediction.apply(p), prediction.rotate(n)))
             .collect();
         let centre = prediction.apply(start);
-        let mut fit = fit_patch(&source, centre, surface, &settings.icp);
+        let mut fit = fit_patch(&source, centre, surface, icp);
         // A fit that ran off (onto the other arm, the torso) is worse than the
         // prediction: keep the prediction and let the confidence say so.
-        if fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate
-            || fit.inlier_share < 0.25
-        {
+        if fit.motion.apply(centre).distance(centre) > icp.initial_gate || fit.inlier_share < 0.25 {
             fit.motion = RigidMotion::IDENTITY;
             fit.inlier_share = fit.inlier_share.min(0.2);
         }
         (fit.motion.after(prediction), fit)
     };
+    // A limb is nearly a cylinder: the small patch cannot see sliding along
+    // it or turning about it, and there the prediction stands. A larger
+    // patch reaches the limb's changes of shape (a joint, the hand) and sees
+    // those motions, coarsely: fitted first, it is the small patch's prediction.
+    // Only without per-vertex history (a rebuild every frame): with it, the
+    // history predicts those motions better than a patch that is not rigid.
+    let coarse = (linear.is_none() && settings.coarse_patch_factor > 1.0).then(|| {
+        let coarse_factor = settings.coarse_patch_factor;
+        let radius = settings.patch_radius * coarse_factor;
+        let gathered = old.adjacency.patch(
+            newest,
+            &seeds,
+            p1,
+            radius,
+            settings.patch_points * 12 * (coarse_factor * coarse_factor).ceil() as usize,
+        );
+        let stride = gathered
+            .len()
+            .div_ceil(settings.patch_points.max(1) * 2)
+            .max(1);
+        let vertices: Vec<u32> = gathered.iter().step_by(stride).copied().collect();
+        let points: Vec<Vec3> = vertices.iter().map(|&v| newest[v as usize]).collect();
+        let normals: Vec<Vec3> = vertices
+            .iter()
+            .map(|&v| vertex_normal(newest, old.adjacency, v))
+            .collect();
+        let icp = IcpSettings {
+            lever: radius,
+            ..settings.icp
+        };
+        (points, normals, icp)
+    });
     let mut best: Option<(RigidMotion, IcpFit)> = None;
     for prediction in &predictions {
-        let (motion, fit) = register(prediction);
+        let prediction = match &coarse {
+            Some((points, normals, icp)) => {
+                let (motion, fit) = register(points, normals, icp, prediction);
+                if fit.inlier_share >= 0.5 {
+                    motion
+                } else {
+                    *prediction
+                }
+            }
+            None => *prediction,
+        };
+        let (motion, fit) = register(&now, &normals, &settings.icp, &prediction);
         let good = fit.inlier_share >= 0.5;
         if best.is_none_or(|(_, b)| fit.inlier_share > b.inlier_share) {
             best = Some((motion, fit));
@@ -262,4 +311,89 @@ pub fn transfer_point(
     }
     let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
     carry_with(motion, start, n1, fit, surface, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voltrack_core::{MeshFrame, TopologyKey};
+    use voltrack_spatial::TriangleBvh;
+
+    /// An open tube along y of radius 5 cm with a bulge (a joint) at
+    /// y = 16 cm, from y = −0.3 to 0.3, as `rings` × `sectors` quads.
+    fn limb(rings: usize, sectors: usize, phase: f32, shift_y: f32) -> MeshFrame {
+        let radius = |y: f32| 0.05 + 0.03 * (-((y - 0.16) / 0.025).powi(2)).exp();
+        let mut positions = Vec::new();
+        for r in 0..=rings {
+            let y = -0.3 + 0.6 * r as f32 / rings as f32;
+            for s in 0..sectors {
+                let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
+                positions.push(Vec3::new(
+                    radius(y) * phi.cos(),
+                    y + shift_y,
+                    radius(y) * phi.sin(),
+                ));
+            }
+        }
+        let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
+        let mut triangles = Vec::new();
+        for r in 0..rings {
+            for s in 0..sectors {
+                triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
+                triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
+            }
+        }
+        MeshFrame {
+            positions,
+            triangles,
+            topology: TopologyKey(rings as u64),
+            frame_index: 0,
+            time_s: 0.0,
+            origin: "limb".into(),
+        }
+    }
+
+    #[test]
+    fn a_coarse_patch_sees_a_slide_along_the_limb_the_small_one_cannot() {
+        // A rebuild every frame: one old frame, so no per-vertex history.
+        let old = limb(120, 64, 0.0, 0.0);
+        let new = limb(113, 61, 0.031, 0.012);
+        let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+        let frames = [old.positions.as_slice()];
+        let segment = OldSegment {
+            frames: &frames,
+            triangles: &old.triangles,
+            adjacency: &adjacency,
+        };
+        let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+        let surface = Surface {
+            mesh: &new,
+            index: &index,
+        };
+        // A point on the plain tube, away from the bulge.
+        let location = SurfaceLocation {
+            triangle: (60 * 64 * 2) as u32,
+            barycentric: Vec3::new(1.0, 0.0, 0.0),
+        };
+        let start = evaluate(&old.positions, &old.triangles, location).unwrap();
+        let truth = start + Vec3::new(0.0, 0.012, 0.0);
+        let error = |coarse_patch_factor: f32| {
+            let settings = TransferSettings {
+                coarse_patch_factor,
+                ..TransferSettings::for_body(1.75)
+            };
+            let moved = transfer_point(&segment, location, None, &surface, &settings).unwrap();
+            moved.point.distance(truth)
+        };
+        let (small, coarse) = (error(1.0), error(2.0));
+        // The small patch sees a cylinder and keeps its prediction (no
+        // motion); the coarse one reaches the bulge and recovers at least
+        // half of the 12 mm slide in one rebuild (the rest is damped towards
+        // the prediction, as a weakly seen direction is).
+        assert!(small > 0.011, "small patch error {small}");
+        assert!(
+            coarse < 0.55 * small,
+            "coarse patch error {coarse}, small {small}"
+        );
+    }
 }

@@ -21,6 +21,9 @@
 //! and reports MB/s: `voltrack_1_thread` and `voltrack_all_threads` (the
 //! parser split across every core), `line_by_line` (the reader it replaced,
 //! kept in `tests/support/obj_reference.rs`) and `tobj` (`load_obj_buf`).
+//! Before those it prints MB per core-second for the one-thread parsers (40
+//! parses each, timed by the thread's own run time): on a shared machine wall
+//! time also counts the time other processes held the core.
 //!
 //! `VOLTRACK_ALEMBIC_BENCH=path.abc` also times a real archive
 //! (`tools/alembic-fixtures/make_fixtures.py --bench DIR` writes one with the

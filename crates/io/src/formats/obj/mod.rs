@@ -3,8 +3,8 @@
 //! Only `v` and `f` records matter to tracking; texture coordinates, normals,
 //! groups and materials are skipped. Vertices keep their file order, so a
 //! calibration's `Vertex(i)` is the i-th `v` line, and polygons are split into
-//! triangle fans. The parser ([`parse_obj_threads`]) reads one buffer at
-//! memory speed and can split it across threads.
+//! triangle fans. The parser ([`parse_obj_threads`]) reads one buffer in one
+//! pass, without allocating per line, and can split it across threads.
 
 use std::fmt::Write as _;
 use std::path::Path;

@@ -5,7 +5,9 @@
 //! knows about the pipeline.
 
 pub mod alembic;
+mod file_buffer;
 pub mod gltf;
+mod lines;
 mod numbers;
 pub mod obj;
 pub mod open;

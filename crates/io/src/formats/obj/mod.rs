@@ -3,8 +3,8 @@
 //! Only `v` and `f` records matter to tracking; texture coordinates, normals,
 //! groups and materials are skipped. Vertices keep their file order, so a
 //! calibration's `Vertex(i)` is the i-th `v` line, and polygons are split into
-//! triangle fans. The parser ([`parse_obj_threads`]) reads one buffer at
-//! memory speed and can split it across threads.
+//! triangle fans. The parser ([`parse_obj_threads`]) reads one buffer in one
+//! pass, without allocating per line, and can split it across threads.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -38,11 +38,9 @@ pub fn read_obj(path: &Path) -> Result<ObjMesh, IoError> {
 
 /// Reads one OBJ file, parsing it on up to `threads` threads (the result does not depend on how many).
 pub fn read_obj_threads(path: &Path, threads: usize) -> Result<ObjMesh, IoError> {
-    let bytes = std::fs::read(path).map_err(|source| IoError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    parse_obj_threads(&bytes, path, threads)
+    crate::formats::file_buffer::with_file_bytes(path, |bytes| {
+        parse_obj_threads(bytes, path, threads)
+    })
 }
 
 /// OBJ text for a mesh, with coordinates at full `f32` precision (they read back bit for bit).

@@ -8,9 +8,51 @@ use voltrack_core::{
 
 use crate::{BvhPreset, SurfaceQuery, TriangleBvh};
 
-/// The mesh entity's spatial index, kept in step with its [`MeshFrame`].
+/// The mesh entity's spatial index, kept in step with its [`MeshFrame`]
+/// (under [`IndexRefit::OnDemand`], see [`IndexState`]).
 #[derive(Component)]
 pub struct SurfaceIndex(pub TriangleBvh);
+
+/// When the RebuildIndex stage refits the index to a frame whose vertices
+/// moved but whose connectivity did not.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum IndexRefit {
+    /// On every frame: the index is always in step (the published method
+    /// queries it for every point on every frame).
+    #[default]
+    EveryFrame,
+    /// Only when a Snap system asks ([`IndexState::refresh`]): a tracker
+    /// whose points ride their triangles within a topology segment needs the
+    /// index only at rebuilds and rare repairs, and a refit of every frame
+    /// would be most of its time.
+    OnDemand,
+}
+
+/// Whether the mesh entity's [`SurfaceIndex`] lags its [`MeshFrame`].
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct IndexState {
+    /// The vertices moved since the index was last built or refitted.
+    pub stale: bool,
+}
+
+impl IndexState {
+    /// Refits `index` to `frame` if it lags; a system that queries the index
+    /// under [`IndexRefit::OnDemand`] calls this first.
+    ///
+    /// # Errors
+    /// When the frame's positions do not fit the index (another topology).
+    pub fn refresh(
+        &mut self,
+        index: &mut SurfaceIndex,
+        frame: &MeshFrame,
+    ) -> Result<(), crate::SpatialError> {
+        if self.stale {
+            index.0.refit(&frame.positions)?;
+            self.stale = false;
+        }
+        Ok(())
+    }
+}
 
 /// Errors of the Snap stage, naming the joint, the point and the frame.
 #[derive(Debug, thiserror::Error)]
@@ -45,18 +87,36 @@ pub enum SnapError {
 /// Builds the index on a new topology and refits it when only the vertices moved.
 pub fn rebuild_or_refit_index(
     mut commands: Commands,
+    refit: Option<Res<IndexRefit>>,
     mut topology_changed: MessageReader<TopologyChanged>,
-    mut meshes: Query<(Entity, Ref<MeshFrame>, Option<&mut SurfaceIndex>), With<Mesh>>,
+    mut meshes: Query<
+        (
+            Entity,
+            Ref<MeshFrame>,
+            Option<&mut SurfaceIndex>,
+            Option<&mut IndexState>,
+        ),
+        With<Mesh>,
+    >,
 ) -> Result {
+    let on_demand = refit.is_some_and(|r| *r == IndexRefit::OnDemand);
     let changed: Vec<Entity> = topology_changed.read().map(|m| m.mesh).collect();
-    for (entity, frame, index) in &mut meshes {
+    for (entity, frame, index, state) in &mut meshes {
         match index {
             Some(mut index) if !changed.contains(&entity) => {
                 if frame.is_changed() {
-                    index.0.refit(&frame.positions)?;
+                    match state {
+                        Some(mut state) if on_demand => state.stale = true,
+                        _ => index.0.refit(&frame.positions)?,
+                    }
                 }
             }
-            Some(mut index) => index.0.rebuild(&frame.positions, &frame.triangles)?,
+            Some(mut index) => {
+                index.0.rebuild(&frame.positions, &frame.triangles)?;
+                if let Some(mut state) = state {
+                    state.stale = false;
+                }
+            }
             None => {
                 // A tracker makes a few dozen queries a frame, so build time
                 // matters more than query time: the fastest build wins
@@ -66,7 +126,9 @@ pub fn rebuild_or_refit_index(
                     &frame.triangles,
                     BvhPreset::FastestBuild,
                 )?;
-                commands.entity(entity).insert(SurfaceIndex(bvh));
+                commands
+                    .entity(entity)
+                    .insert((SurfaceIndex(bvh), IndexState::default()));
             }
         }
     }

@@ -9,7 +9,9 @@ use voltrack_core::{
     PointPair, SequenceClock, SurfaceLocation, TrackPlugin, TrackSettings, TrackSystems,
     TrackedPoint,
 };
-use voltrack_spatial::{SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor};
+use voltrack_spatial::{
+    IndexRefit, IndexState, SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor,
+};
 
 use super::confidence::{ConfidenceScale, transfer_confidence};
 use super::history::MeshHistory;
@@ -149,11 +151,12 @@ pub fn anchored_snap(
     mut body: ResMut<BodySize>,
     mut history: ResMut<MeshHistory>,
     mut state: ResMut<AnchorState>,
-    meshes: Query<(&MeshFrame, &SurfaceIndex), With<Mesh>>,
+    mut meshes: Query<(&MeshFrame, &mut SurfaceIndex, Option<&mut IndexState>), With<Mesh>>,
     mut pairs: PairQuery<'_, '_>,
     joints: Query<(&JointLocator, Option<&ParentJoint>)>,
 ) -> Result {
-    let (mesh, SurfaceIndex(index)) = meshes.single().map_err(|_| SnapError::NoIndex)?;
+    let (mesh, mut surface_index, index_state) =
+        meshes.single_mut().map_err(|_| SnapError::NoIndex)?;
     let t = clock.frames_loaded.saturating_sub(1);
     let same_topology = t > 0 && history.topology() == Some(mesh.topology);
     if t == 0 {
@@ -176,7 +179,8 @@ pub fn anchored_snap(
                 _ => None,
             };
             if let Some(anchor) = anchor {
-                let snapped = resolve_anchor(anchor, mesh, index, joint, side)?;
+                // A new topology (frame 0, or frame 1's anchors): just built, so fresh.
+                let snapped = resolve_anchor(anchor, mesh, &surface_index.0, joint, side)?;
                 if t == 0 && snapped.distance > settings.calibration_warn_distance {
                     tracing::warn!(
                         "joint `{joint}` point {}: the calibration point is {} from frame {}'s surface",
@@ -218,6 +222,20 @@ pub fn anchored_snap(
 
     let transfer = TransferSettings::for_body(body.0);
     let scale = ConfidenceScale::for_body(body.0);
+    // Within a segment the index is needed only to carry a point or to put
+    // one back (see `IndexRefit::OnDemand`).
+    let unsound = pairs.iter().any(|(entity, pair, _, _)| {
+        state
+            .shapes
+            .get(&entity)
+            .is_some_and(|s| !s.is_sound(pair.a.current, pair.b.current))
+    });
+    if (!jobs.is_empty() || unsound)
+        && let Some(mut index_state) = index_state
+    {
+        index_state.refresh(&mut surface_index, mesh)?;
+    }
+    let index = &surface_index.0;
     let surface = Surface { mesh, index };
     if !jobs.is_empty() {
         history.adjacency();
@@ -467,6 +485,8 @@ impl TrackPlugin for AnchoredSnapPlugin {
         world.init_resource::<BodySize>();
         world.init_resource::<MeshHistory>();
         world.init_resource::<AnchorState>();
+        // Points ride their triangles within a segment: refit only when asked.
+        world.insert_resource(IndexRefit::OnDemand);
         pipeline.add_systems(anchored_snap.in_set(TrackSystems::Snap));
     }
 }

@@ -57,6 +57,24 @@ impl PairShape {
         }
     }
 
+    /// The last sound offset from the kept point to `lost`.
+    #[must_use]
+    pub fn offset_towards(&self, lost: PairSide) -> Vec3 {
+        match lost {
+            PairSide::B => self.offset,
+            PairSide::A => -self.offset,
+        }
+    }
+
+    /// Sets the offset from the kept point to `lost` (the inverse of
+    /// [`Self::offset_towards`]).
+    pub fn set_offset_towards(&mut self, lost: PairSide, offset: Vec3) {
+        self.offset = match lost {
+            PairSide::B => offset,
+            PairSide::A => -offset,
+        };
+    }
+
     /// Records `a` and `b` (and the neighbours' points) as the last sound frame.
     pub fn set_sound(&mut self, a: Vec3, b: Vec3, neighbours: &[Vec3]) {
         self.offset = b - a;
@@ -165,11 +183,7 @@ pub fn neighbours_of(parents: &HashMap<Entity, Entity>) -> HashMap<Entity, Vec<E
 /// contact lasts. Without a parent the offset is not turned.
 #[must_use]
 pub fn held_offset(shape: &PairShape, lost: PairSide, kept_now: Vec3, parent_now: &[Vec3]) -> Vec3 {
-    let offset = if lost == PairSide::B {
-        shape.offset
-    } else {
-        -shape.offset
-    };
+    let offset = shape.offset_towards(lost);
     let Some(parent_then) = shape.sound_neighbours.get(..parent_now.len()) else {
         return offset;
     };

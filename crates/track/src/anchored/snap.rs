@@ -300,11 +300,9 @@ pub fn anchored_snap(
                 .insert(entity, PairShape::new(pair.a.current, pair.b.current));
         }
     }
-    {
-        for held in hold_pairs(&mut pairs, &joints, &mut state, &surface, &transfer, body.0) {
-            carried.insert(held);
-        }
-    }
+    carried.extend(hold_pairs(
+        &mut pairs, &joints, &mut state, &surface, &transfer, body.0,
+    ));
     for (entity, mut pair, _, _) in &mut pairs {
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
@@ -350,8 +348,16 @@ fn joint_points(pairs: &PairQuery<'_, '_>) -> HashMap<Entity, Vec<Vec3>> {
     out
 }
 
-/// Checks every pair's shape (see [`super::hold`]): records the sound ones
-/// on frame 0, the first frame of tracking, and puts back the point of each
+/// Caps both points' confidence: the pair is unsound and nothing was moved.
+fn flag_both(pair: &mut PointPair) {
+    for side in PairSide::BOTH {
+        let point = pair.get_mut(side);
+        point.confidence = point.confidence.min(HELD_CONFIDENCE);
+    }
+}
+
+/// Checks every pair's shape (see [`super::hold`]): records each sound pair
+/// as the reference for later frames, and puts back the point of each
 /// unsound pair that left its limb; returns the points it moved.
 fn hold_pairs(
     pairs: &mut PairQuery<'_, '_>,
@@ -403,10 +409,7 @@ fn hold_pairs(
             margin,
         ) else {
             // Unsound, but which point left cannot be told: say so on both.
-            for side in PairSide::BOTH {
-                let point = pair.get_mut(side);
-                point.confidence = point.confidence.min(HELD_CONFIDENCE);
-            }
+            flag_both(&mut pair);
             continue;
         };
         let kept = lost.other();
@@ -430,10 +433,7 @@ fn hold_pairs(
             // not there either, and moving the point would only make it worse.
             .filter(|snap| snap.distance <= WIDTH_TOLERANCE * shape.width0);
         let Some(snap) = snap else {
-            for side in PairSide::BOTH {
-                let point = pair.get_mut(side);
-                point.confidence = point.confidence.min(HELD_CONFIDENCE);
-            }
+            flag_both(&mut pair);
             continue;
         };
         let confidence = pair.get(kept).confidence.min(HELD_CONFIDENCE);
@@ -444,7 +444,7 @@ fn hold_pairs(
         point.confidence = confidence;
         // The offset as turned, not as snapped: a snap's error must not feed
         // the next frame's offset.
-        shape.offset = if lost == PairSide::B { offset } else { -offset };
+        shape.set_offset_towards(lost, offset);
         if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
             state.last_motion.insert((entity, lost), motion);
         }

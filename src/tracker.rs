@@ -9,6 +9,7 @@ use voltrack_io::{Calibration, FrameSource, LoadPlugin};
 use voltrack_spatial::{BvhIndexPlugin, ClosestPointSnapPlugin};
 use voltrack_track::{
     AnchoredSnapPlugin, MidpointCentroidPlugin, OffsetCentroidPlugin, PaperProjectionPlugin,
+    SegmentPosePlugin,
 };
 
 /// A tracking method: which plugins fill the Snap, Project and Centroid stages.
@@ -16,8 +17,9 @@ use voltrack_track::{
 pub enum Method {
     /// The default: points anchored to the surface within a topology
     /// segment, carried across rebuilds by local registration with
-    /// normal-aware snapping; joint centres from the calibration's offset
-    /// carried in each segment's frame; a confidence per point and joint.
+    /// normal-aware snapping; body-segment poses from clusters of virtual
+    /// markers; joint centres carried by those poses (by the pairs' offset
+    /// where a joint has no segment); a confidence per point and joint.
     #[default]
     Anchored,
     /// The published method, exactly: closest point to p = c + v + a/2, joint = midpoint.
@@ -165,6 +167,7 @@ impl TrackerBuilder {
             None => match self.method {
                 Method::Anchored => {
                     pipeline.add_plugin(AnchoredSnapPlugin);
+                    pipeline.add_plugin(SegmentPosePlugin);
                 }
                 Method::Paper => {
                     pipeline.add_plugin(ClosestPointSnapPlugin);

@@ -50,7 +50,8 @@ pub use stages::TrackSystems;
 pub use timings::StageTimings;
 pub use tracking::{
     Anchor, CalibratedCentre, JointKeyframe, JointLocator, JointPairs, Keyframes, PairCalibration,
-    PairKeyframe, PairKeyframes, PairOf, PairSide, ParentJoint, PointPair, TrackedPoint,
+    PairKeyframe, PairKeyframes, PairOf, PairSide, ParentJoint, PointPair, SegmentPose,
+    TrackedPoint,
 };
 
 /// The names most pipelines and stage plugins need.
@@ -58,8 +59,8 @@ pub mod prelude {
     pub use crate::{
         Anchor, CalibratedCentre, JointKeyframe, JointLocator, JointPairs, Keyframes, Mesh,
         MeshFrame, PairCalibration, PairKeyframe, PairKeyframes, PairOf, PairSide, ParentJoint,
-        Pipeline, PipelineError, PointPair, Reporter, SequenceClock, StageTimings, Step,
-        SurfaceLocation, TopologyChanged, TopologyKey, TrackPlugin, TrackSettings, TrackSystems,
-        TrackedPoint,
+        Pipeline, PipelineError, PointPair, Reporter, SegmentPose, SequenceClock, StageTimings,
+        Step, SurfaceLocation, TopologyChanged, TopologyKey, TrackPlugin, TrackSettings,
+        TrackSystems, TrackedPoint,
     };
 }

@@ -175,6 +175,44 @@ impl JointLocator {
     }
 }
 
+/// The pose of the body segment that starts at a joint (from the joint
+/// towards its first child), relative to frame 0, where a Snap stage tracks
+/// segments: a point `x0` of the segment on frame 0 is at
+/// `rotation * x0 + translation` now.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct SegmentPose {
+    /// Rotation since frame 0.
+    pub rotation: Quat,
+    /// Translation after the rotation, mesh units.
+    pub translation: Vec3,
+    /// RMS distance of the segment's tracked points from the pose, mesh units.
+    pub residual: f32,
+    /// How sure the tracker is of the pose, 0 (lost) to 1 (certain).
+    pub confidence: f32,
+}
+
+impl Default for SegmentPose {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl SegmentPose {
+    /// Frame 0's pose: no motion, fully confident.
+    pub const IDENTITY: Self = Self {
+        rotation: Quat::IDENTITY,
+        translation: Vec3::ZERO,
+        residual: 0.0,
+        confidence: 1.0,
+    };
+
+    /// Where a point of the segment on frame 0 is now.
+    #[must_use]
+    pub fn apply(&self, frame0: Vec3) -> Vec3 {
+        self.rotation * frame0 + self.translation
+    }
+}
+
 /// The calibrated joint one step nearer the body's root: parent → this joint is a bone.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ParentJoint(pub Entity);

@@ -135,6 +135,19 @@ impl DemoLimb {
         Some(self.pose(Vec3::new(s, 0.0, 0.0), t))
     }
 
+    /// The true rotation since frame 0 of the segment that starts at `joint`:
+    /// the upper arm's for `shoulder`, the forearm's for `elbow` (away from
+    /// the elbow's blended skin both move rigidly); `None` for other names.
+    #[must_use]
+    pub fn segment_rotation(&self, joint: &str, frame: usize) -> Option<Quat> {
+        let at = |t: f32| match joint {
+            "shoulder" => Some(self.swing(t)),
+            "elbow" => Some(self.swing(t) * Quat::from_rotation_z(self.flexion(t))),
+            _ => None,
+        };
+        Some(at(self.time_s(frame))? * at(0.0)?.inverse())
+    }
+
     /// Poses a rest-pose point (arm along +x from the origin) at time `t`.
     fn pose(&self, rest: Vec3, t: f32) -> Vec3 {
         let elbow = Vec3::new(UPPER_ARM_M, 0.0, 0.0);

@@ -10,6 +10,9 @@
 //! - `truth/snapped_points.csv` (same columns): each true point's closest point on
 //!   that frame's written (rebuilt, smoothed, noisy) mesh, the best a surface
 //!   tracker can do;
+//! - `truth/rotations.csv` (`frame,time,joint,qw,qx,qy,qz`): each skin joint's
+//!   segment rotation (its node's world rotation) relative to frame 0, the
+//!   truth of the segment rotations a tracker reports;
 //! - `meta.json`: the settings and per-segment figures.
 
 use std::fmt::Write as _;
@@ -263,6 +266,8 @@ pub fn synthesize(
 
     let mut joints_csv = String::from("frame,time,joint,x,y,z\n");
     let mut points_csv = String::from("frame,time,joint,point,x,y,z\n");
+    let mut rotations_csv = String::from("frame,time,joint,qw,qx,qy,qz\n");
+    let mut transforms0: Vec<glam::Mat4> = Vec::new();
     let mut snapped_csv = points_csv.clone();
     let mut smoothing_passes = Vec::new();
     let mut rebuild_offset_rms = Vec::new();
@@ -452,6 +457,20 @@ pub fn synthesize(
                 names[j], p.x, p.y, p.z
             );
         }
+        let transforms = character.joint_transforms(&pose);
+        if frame == 0 {
+            transforms0.clone_from(&transforms);
+        }
+        for (j, (m, m0)) in transforms.iter().zip(&transforms0).enumerate() {
+            // Relative to frame 0, so that the rig's bind axes do not matter.
+            let (_, q, _) = (*m * m0.inverse()).to_scale_rotation_translation();
+            let q = q.normalize();
+            let _ = writeln!(
+                rotations_csv,
+                "{frame},{time_s},{},{},{},{},{}",
+                names[j], q.w, q.x, q.y, q.z
+            );
+        }
         // The snapped floor: each true point's closest point on the mesh this frame shows.
         let mesh_index =
             TriangleBvh::build(&output, &seg.triangles).map_err(|source| SynthError::Spatial {
@@ -478,6 +497,7 @@ pub fn synthesize(
 
     write_file(&truth_dir.join("joints.csv"), &joints_csv)?;
     write_file(&truth_dir.join("points.csv"), &points_csv)?;
+    write_file(&truth_dir.join("rotations.csv"), &rotations_csv)?;
     write_file(&truth_dir.join("snapped_points.csv"), &snapped_csv)?;
     let character_name = character
         .path()

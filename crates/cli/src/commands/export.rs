@@ -395,5 +395,33 @@ fn read_truth(dir: &Path, calibration: &Calibration) -> Result<Trajectories> {
         "{}: a calibrated joint has no row in truth/joints.csv",
         dir.display()
     );
+    // Older synth folders have no segment rotations: their angles use the pairs.
+    if dir.join("truth/rotations.csv").is_file() {
+        for r in rows("rotations.csv")? {
+            anyhow::ensure!(
+                r.len() >= 7,
+                "truth/rotations.csv: a row has {} fields, not 7",
+                r.len()
+            );
+            let Some(j) = joints.iter_mut().find(|j| j.name == r[2]) else {
+                continue;
+            };
+            let frame = number(&r[0], "rotations.csv")? as usize;
+            let q = glam::DQuat::from_xyzw(
+                number(&r[4], "rotations.csv")?,
+                number(&r[5], "rotations.csv")?,
+                number(&r[6], "rotations.csv")?,
+                number(&r[3], "rotations.csv")?,
+            );
+            anyhow::ensure!(
+                q.is_finite() && (q.length() - 1.0).abs() < 1e-3,
+                "truth/rotations.csv: frame {frame}, joint `{}`: not a unit quaternion",
+                r[2]
+            );
+            if let Some(k) = j.keyframes.iter_mut().find(|k| k.frame == frame) {
+                k.rotation = Some(q.as_quat().normalize());
+            }
+        }
+    }
     Ok(Trajectories { joints })
 }

@@ -291,6 +291,14 @@ impl Character {
             .collect()
     }
 
+    /// World transform of every skin joint's node, in [`Character::joint_names`]
+    /// order: the segment that starts at a joint (towards its children) moves
+    /// with it, so `world(t) · world(0)⁻¹` is that segment's motion.
+    #[must_use]
+    pub fn joint_transforms(&self, pose: &Pose) -> Vec<Mat4> {
+        self.skin_joints.iter().map(|&n| pose.world[n]).collect()
+    }
+
     /// The posed surface: morph targets blended, then skinned vertices as
     /// `Σ wᵢ · jointWorldᵢ · inverseBindᵢ · p` (the mesh node's own transform
     /// ignored, as glTF requires), unskinned meshes moved by their node.

@@ -1,0 +1,58 @@
+//! Segment poses that do not drift: a cluster of virtual markers per body
+//! segment, fitted as biomechanics fits marker clusters.
+//!
+//! A limb is nearly a cylinder, so a point carried across hundreds of
+//! rebuilds by patch registration random-walks along it and about it. A
+//! whole segment is not a cylinder (it tapers, bends, has ends), and many
+//! markers spread over it have independent errors:
+//!
+//! - On frame 0, each bone of the calibration's skeleton (a joint to its
+//!   first child) gets about 40 markers on its middle part ([`cluster`]).
+//! - Within a topology segment each marker rides its triangle exactly.
+//! - On a rebuilt mesh the whole cluster is registered at once: its pose is
+//!   predicted from the last three, each marker (as the last segment saw it)
+//!   is snapped with its normal, and the pose is refitted to the snaps.
+//! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
+//!   markers' frame-0 layout onto their positions ([`pose`]): markers that
+//!   slide or ride another body part weigh little, and start again from
+//!   their layout at the next rebuild.
+//!
+//! The pose is written to the segment's proximal joint as a
+//! [`voltrack_core::SegmentPose`]; the anchored Centroid stage carries each
+//! joint centre with it and reports its rotation.
+//!
+//! ```
+//! use voltrack_core::{Pipeline, TrackPlugin};
+//! use voltrack_track::segments::{SegmentClusters, SegmentPosePlugin};
+//!
+//! let mut pipeline = Pipeline::new();
+//! SegmentPosePlugin.build(&mut pipeline);
+//! assert!(pipeline.world_mut().contains_resource::<SegmentClusters>());
+//! ```
+
+pub mod cluster;
+pub mod pose;
+mod system;
+
+use bevy_ecs::prelude::*;
+use voltrack_core::{Pipeline, TrackPlugin, TrackSystems};
+
+pub use cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
+pub use pose::{PoseFit, fit_pose, predict_pose};
+pub use system::{Cluster, Marker, SegmentClusters, track_segments};
+
+/// Segment poses from marker clusters: [`track_segments`] in the Snap stage,
+/// after the anchored snap (which places frame 0's pairs it reads).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SegmentPosePlugin;
+
+impl TrackPlugin for SegmentPosePlugin {
+    fn build(&self, pipeline: &mut Pipeline) {
+        pipeline.world_mut().init_resource::<SegmentClusters>();
+        pipeline.add_systems(
+            track_segments
+                .in_set(TrackSystems::Snap)
+                .after(crate::anchored::anchored_snap),
+        );
+    }
+}

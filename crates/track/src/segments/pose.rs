@@ -1,0 +1,223 @@
+//! A segment's pose from its markers: a robust rigid fit, and its prediction
+//! for the next frame.
+
+use glam::{DQuat, DVec3, Vec3};
+
+use crate::geometry::{RigidMotion, fit_rigid_weighted, solve_symmetric};
+
+/// A robust fit of a marker cluster's frame-0 layout onto its current positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseFit {
+    /// Frame 0 → now.
+    pub motion: RigidMotion,
+    /// Weighted RMS distance of the markers from the fitted layout, mesh units.
+    pub residual: f32,
+    /// Share of markers within three robust scales of the fit.
+    pub inlier_share: f32,
+    /// The robust scale of the residuals (1.4826 × their median, at least the floor).
+    pub scale: f32,
+}
+
+/// The Cauchy weight's tuning constant, in robust scales.
+const CAUCHY: f32 = 2.385;
+
+/// The rigid motion that best maps `from` (frame-0 layout) onto `to`, with
+/// markers that moved off the rigid layout (a marker that slid, or rode
+/// another body part) weighed down by iterated Cauchy weights. `floor` is
+/// the least robust scale, mesh units: without it a near-perfect fit would
+/// treat the noise of a few markers as outliers. `None` with fewer than
+/// three markers or a degenerate layout.
+#[must_use]
+pub fn fit_pose(from: &[Vec3], to: &[Vec3], floor: f32, iterations: usize) -> Option<PoseFit> {
+    let n = from.len().min(to.len());
+    let mut weights = vec![1.0f64; n];
+    let mut motion = fit_rigid_weighted(from, to, |i| weights[i])?;
+    let mut residuals = vec![0.0f32; n];
+    let mut scale = floor;
+    for round in 0..=iterations {
+        for (r, (&a, &b)) in residuals.iter_mut().zip(from.iter().zip(to)) {
+            *r = motion.apply(a).distance(b);
+        }
+        let mut sorted = residuals.clone();
+        sorted.sort_by(f32::total_cmp);
+        scale = (1.4826 * sorted[n / 2]).max(floor);
+        if round == iterations {
+            break;
+        }
+        for (w, &r) in weights.iter_mut().zip(&residuals) {
+            let x = f64::from(r / (CAUCHY * scale));
+            *w = 1.0 / (1.0 + x * x);
+        }
+        motion = fit_rigid_weighted(from, to, |i| weights[i]).unwrap_or(motion);
+    }
+    let total: f64 = weights.iter().sum();
+    let squares: f64 = weights
+        .iter()
+        .zip(&residuals)
+        .map(|(w, &r)| w * f64::from(r) * f64::from(r))
+        .sum();
+    let inliers = residuals.iter().filter(|&&r| r <= 3.0 * scale).count();
+    Some(PoseFit {
+        motion,
+        residual: (squares / total.max(f64::MIN_POSITIVE)).sqrt() as f32,
+        inlier_share: inliers as f32 / n.max(1) as f32,
+        scale,
+    })
+}
+
+/// Poses [`predict_pose`] looks back over.
+pub const PREDICTION_FRAMES: usize = 4;
+
+/// Weights `w` such that `Σ w[k] · y(−k)` is the least-squares quadratic
+/// through `y(0), y(−1), …, y(1 − n)` evaluated at `+1` (a line for two
+/// samples). Over four frames vertex noise reaches the prediction 1.6×
+/// less than through the exact three-frame extrapolation (2.8 against 4.4
+/// times a pose's noise), and a foot striking the floor lags it little.
+fn prediction_weights(n: usize) -> Vec<f64> {
+    let basis = |t: f64| [1.0, t, t * t];
+    let degree = if n >= 3 { 3 } else { 2 };
+    let mut normal = [[0.0f64; 3]; 3];
+    for k in 0..n {
+        let b = basis(-(k as f64));
+        for r in 0..degree {
+            for c in 0..degree {
+                normal[r][c] += b[r] * b[c];
+            }
+        }
+    }
+    let mut at_one = basis(1.0);
+    if degree == 2 {
+        at_one[2] = 0.0;
+        normal[2][2] = 1.0;
+    }
+    let (x, _) = solve_symmetric(&normal, &at_one, 1e-12);
+    (0..n)
+        .map(|k| {
+            let b = basis(-(k as f64));
+            (0..degree).map(|r| b[r] * x[r]).sum()
+        })
+        .collect()
+}
+
+/// The pose one frame on from `history` (newest first): the least-squares
+/// quadratic over the last [`PREDICTION_FRAMES`] poses of the rotation
+/// (as rotation vectors from the newest) and of the position of the
+/// cluster's frame-0 centroid `centroid0`; constant velocity over two
+/// poses, the last pose with one, identity with none.
+#[must_use]
+pub fn predict_pose(history: &[RigidMotion], centroid0: Vec3) -> RigidMotion {
+    let history = &history[..history.len().min(PREDICTION_FRAMES)];
+    let Some(newest) = history.first() else {
+        return RigidMotion::IDENTITY;
+    };
+    if history.len() == 1 {
+        return *newest;
+    }
+    let c0 = centroid0.as_dvec3();
+    let weights = prediction_weights(history.len());
+    let (mut turn, mut centre) = (DVec3::ZERO, DVec3::ZERO);
+    for (w, pose) in weights.iter().zip(history) {
+        let mut q = pose.rotation * newest.rotation.inverse();
+        // The short way round.
+        if q.w < 0.0 {
+            q = -q;
+        }
+        turn += q.to_scaled_axis() * *w;
+        centre += pose.apply_f64(c0) * *w;
+    }
+    let rotation = (DQuat::from_scaled_axis(turn) * newest.rotation).normalize();
+    RigidMotion {
+        rotation,
+        translation: centre - rotation * c0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout() -> Vec<Vec3> {
+        (0..30)
+            .map(|i| {
+                let f = i as f32;
+                Vec3::new(
+                    0.3 * (f * 0.37).sin(),
+                    0.05 * (f * 1.7).cos(),
+                    0.05 * f.sin(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_few_markers_off_the_layout_do_not_move_the_pose() {
+        let truth = RigidMotion::about(
+            DVec3::new(0.1, 0.2, 0.0),
+            DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -0.2, 0.6),
+            DVec3::new(0.05, -0.1, 0.02),
+        );
+        let from = layout();
+        let mut to: Vec<Vec3> = from.iter().map(|&p| truth.apply(p)).collect();
+        // Three markers rode off with another body part, 5 cm away.
+        for k in [3, 11, 20] {
+            to[k] += Vec3::new(0.05, 0.0, 0.0);
+        }
+        let fit = fit_pose(&from, &to, 1e-4, 6).unwrap();
+        for (k, &p) in from.iter().enumerate() {
+            if ![3, 11, 20].contains(&k) {
+                assert!(fit.motion.apply(p).distance(truth.apply(p)) < 2e-4);
+            }
+        }
+        assert!((fit.inlier_share - 27.0 / 30.0).abs() < 1e-6);
+        // A plain least-squares fit is pulled centimetres off.
+        let plain = fit_pose(&from, &to, 1e-4, 0).unwrap();
+        let worst = from
+            .iter()
+            .map(|&p| plain.motion.apply(p).distance(truth.apply(p)))
+            .fold(0.0, f32::max);
+        assert!(worst > 2e-3, "plain fit error {worst}");
+    }
+
+    #[test]
+    fn a_steadily_turning_and_accelerating_segment_is_predicted() {
+        let centroid0 = Vec3::new(0.2, 1.0, 0.1);
+        let at = |t: f64| {
+            RigidMotion::about(
+                centroid0.as_dvec3(),
+                DQuat::from_rotation_z(0.05 * t),
+                DVec3::new(0.01 * t + 0.002 * t * t, 0.0, -0.003 * t),
+            )
+        };
+        let history: Vec<RigidMotion> = (0..8).map(|k| at(7.0 - k as f64)).collect();
+        let truth = at(8.0);
+        for n in 3..=8 {
+            let predicted = predict_pose(&history[..n], centroid0);
+            for p in layout() {
+                // Exact for the translation; the rotation's small cross terms remain.
+                assert!(
+                    predicted.apply(p).distance(truth.apply(p)) < 1e-5,
+                    "n = {n}"
+                );
+            }
+        }
+        let line = predict_pose(&history[..2], centroid0);
+        assert!(line.apply(centroid0).distance(truth.apply(centroid0)) < 0.01);
+        assert_eq!(predict_pose(&[], centroid0), RigidMotion::IDENTITY);
+        assert_eq!(predict_pose(&history[..1], centroid0), history[0]);
+    }
+
+    #[test]
+    fn prediction_weights_extrapolate_polynomials() {
+        for n in 2..=6 {
+            let w = prediction_weights(n);
+            let at = |f: &dyn Fn(f64) -> f64| -> f64 {
+                w.iter().enumerate().map(|(k, w)| w * f(-(k as f64))).sum()
+            };
+            assert!((at(&|_| 1.0) - 1.0).abs() < 1e-9);
+            assert!((at(&|t| t) - 1.0).abs() < 1e-9);
+            if n >= 3 {
+                assert!((at(&|t| t * t) - 1.0).abs() < 1e-9);
+            }
+        }
+    }
+}

@@ -1,0 +1,379 @@
+//! The segment tracking system and its state.
+
+use std::collections::HashMap;
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use voltrack_core::{
+    CalibratedCentre, JointLocator, JointPairs, Mesh, MeshFrame, ParentJoint, PointPair,
+    SegmentPose, SequenceClock, SurfaceLocation, TopologyKey,
+};
+use voltrack_spatial::{IndexState, SnapError, SurfaceIndex};
+
+use super::cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
+use super::pose::{PoseFit, fit_pose, predict_pose};
+use crate::anchored::{BodySize, Surface, falloff};
+use crate::geometry::RigidMotion;
+
+/// One virtual marker of a segment's cluster.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marker {
+    /// Where it rides the current mesh; `None` once lost, until the next rebuild.
+    pub location: Option<SurfaceLocation>,
+    /// Its position on frame 0: the cluster's rigid layout.
+    pub layout0: Vec3,
+    /// Its surface normal on frame 0.
+    pub normal0: Vec3,
+    /// Its position on the current frame.
+    pub current: Vec3,
+    /// Sum of its positions pulled back to frame 0 by the segment's pose over
+    /// the current topology segment: its own shape, noise averaged out.
+    local_sum: Vec3,
+    local_count: u32,
+}
+
+impl Marker {
+    /// Its position in frame 0's space as the current topology segment saw
+    /// it, or its layout before any frame did.
+    #[must_use]
+    pub fn local(&self) -> Vec3 {
+        if self.local_count == 0 {
+            self.layout0
+        } else {
+            self.local_sum / self.local_count as f32
+        }
+    }
+}
+
+/// A body segment's cluster: the markers on the bone from a joint to its first child.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cluster {
+    /// The joint the segment starts at (carries the [`SegmentPose`]).
+    pub joint: Entity,
+    /// The joint it ends at.
+    pub child: Entity,
+    /// The markers.
+    pub markers: Vec<Marker>,
+    /// The markers' frame-0 centroid.
+    pub centroid0: Vec3,
+    /// The last poses, newest first (at most [`super::pose::PREDICTION_FRAMES`]).
+    pub history: Vec<RigidMotion>,
+    /// The last robust fit.
+    pub fit: Option<PoseFit>,
+}
+
+/// Every segment's cluster, chosen on frame 0.
+#[derive(Resource, Debug, Default, Clone)]
+pub struct SegmentClusters {
+    /// The clusters, in calibration order of their joints.
+    pub clusters: Vec<Cluster>,
+    /// How markers were chosen.
+    pub settings: ClusterSettings,
+    body_size: f32,
+    topology: Option<TopologyKey>,
+}
+
+/// Registration rounds of a cluster onto a rebuilt mesh.
+const REGISTRATION_ROUNDS: usize = 6;
+
+/// Robust reweighting rounds of a pose fit.
+const FIT_ROUNDS: usize = 4;
+
+type JointQuery<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static JointLocator,
+        &'static JointPairs,
+        Option<&'static ParentJoint>,
+        Option<&'static CalibratedCentre>,
+    ),
+>;
+
+/// Frame 0's joint centre (calibrated, or the pairs' midpoint) and pair width of each joint.
+fn frame0_joints(
+    joints: &JointQuery<'_, '_>,
+    pairs: &Query<&PointPair>,
+) -> HashMap<Entity, (Vec3, f32)> {
+    let mut out = HashMap::new();
+    for (entity, _, members, _, centre) in joints {
+        let found: Vec<&PointPair> = members
+            .pairs()
+            .iter()
+            .filter_map(|&e| pairs.get(e).ok())
+            .collect();
+        if found.is_empty() {
+            continue;
+        }
+        let n = found.len() as f32;
+        let midpoint = found.iter().map(|p| p.midpoint()).sum::<Vec3>() / n;
+        let width = found
+            .iter()
+            .map(|p| p.a.current.distance(p.b.current))
+            .sum::<f32>()
+            / n;
+        out.insert(entity, (centre.map_or(midpoint, |c| c.0), width));
+    }
+    out
+}
+
+/// Chooses every segment's markers on frame 0.
+fn build_clusters(
+    mesh: &MeshFrame,
+    joints: &JointQuery<'_, '_>,
+    pairs: &Query<&PointPair>,
+    settings: &ClusterSettings,
+    body_size: f32,
+) -> Vec<Cluster> {
+    let frame0 = frame0_joints(joints, pairs);
+    // Each joint's first child in calibration order.
+    let mut child_of: HashMap<Entity, (usize, Entity)> = HashMap::new();
+    for (entity, joint, _, parent, _) in joints {
+        if let Some(ParentJoint(p)) = parent {
+            let slot = child_of.entry(*p).or_insert((joint.order, entity));
+            if joint.order < slot.0 {
+                *slot = (joint.order, entity);
+            }
+        }
+    }
+    let mut segments: Vec<(usize, Entity, Entity, Bone)> = Vec::new();
+    for (entity, joint, _, _, _) in joints {
+        let Some(&(_, child)) = child_of.get(&entity) else {
+            continue;
+        };
+        let (Some(&(start, w0)), Some(&(end, w1))) = (frame0.get(&entity), frame0.get(&child))
+        else {
+            continue;
+        };
+        let radius = (0.5 * w0.max(w1)).max(0.01 * body_size);
+        segments.push((joint.order, entity, child, Bone { start, end, radius }));
+    }
+    segments.sort_by_key(|s| s.0);
+    let bones: Vec<Bone> = segments.iter().map(|s| s.3).collect();
+    let normals = vertex_normals(&mesh.positions, &mesh.triangles);
+    let chosen = choose_markers(&mesh.positions, &normals, &bones, settings);
+    // Each vertex as a surface location: a corner of one of its triangles.
+    let mut corner: HashMap<u32, SurfaceLocation> = chosen
+        .iter()
+        .flatten()
+        .map(|&v| {
+            (
+                v,
+                SurfaceLocation {
+                    triangle: u32::MAX,
+                    barycentric: Vec3::ZERO,
+                },
+            )
+        })
+        .collect();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for (k, v) in tri.iter().enumerate() {
+            if let Some(slot) = corner.get_mut(v)
+                && slot.triangle == u32::MAX
+            {
+                let mut w = Vec3::ZERO;
+                w[k] = 1.0;
+                *slot = SurfaceLocation {
+                    triangle: t as u32,
+                    barycentric: w,
+                };
+            }
+        }
+    }
+    segments
+        .iter()
+        .zip(chosen)
+        .filter(|(_, vertices)| !vertices.is_empty())
+        .map(|((_, joint, child, _), vertices)| {
+            let markers: Vec<Marker> = vertices
+                .iter()
+                .filter_map(|v| {
+                    let location = *corner.get(v).filter(|l| l.triangle != u32::MAX)?;
+                    let p = mesh.positions[*v as usize];
+                    Some(Marker {
+                        location: Some(location),
+                        layout0: p,
+                        normal0: normals[*v as usize],
+                        current: p,
+                        local_sum: Vec3::ZERO,
+                        local_count: 0,
+                    })
+                })
+                .collect();
+            let centroid0 =
+                markers.iter().map(|m| m.layout0).sum::<Vec3>() / markers.len().max(1) as f32;
+            Cluster {
+                joint: *joint,
+                child: *child,
+                markers,
+                centroid0,
+                history: Vec::new(),
+                fit: None,
+            }
+        })
+        .collect()
+}
+
+/// Carries a cluster onto a rebuilt mesh: from the predicted pose, each
+/// marker (as the last segment saw it) is snapped with its normal and the
+/// pose refitted to the snaps, a few rounds (a point-to-plane registration
+/// of the whole segment, which a single patch's cylinder cannot pin).
+fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
+    let mut pose = predict_pose(&cluster.history, cluster.centroid0);
+    // A marker that was an outlier of the last fit starts again from its layout.
+    let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {
+        fit.is_some_and(|f| last.apply(m.layout0).distance(m.current) > 3.0 * f.scale)
+    };
+    let last = cluster.history.first().copied().unwrap_or_default();
+    let starts: Vec<Vec3> = cluster
+        .markers
+        .iter()
+        .map(|m| {
+            if m.location.is_none() || outlier(m, cluster.fit, &last) {
+                m.layout0
+            } else {
+                m.local()
+            }
+        })
+        .collect();
+    let gate = 0.01 * body_size;
+    let search = 0.015 * body_size;
+    let mut snaps = vec![None; starts.len()];
+    for round in 0..REGISTRATION_ROUNDS {
+        for ((slot, &start), marker) in snaps.iter_mut().zip(&starts).zip(&cluster.markers) {
+            *slot = surface
+                .snap_with_normal(pose.apply(start), pose.rotate(marker.normal0), 0.5, search)
+                .filter(|s| s.distance <= gate && s.normal_cos >= 0.5);
+        }
+        if round + 1 == REGISTRATION_ROUNDS {
+            break;
+        }
+        let (from, to): (Vec<Vec3>, Vec<Vec3>) = starts
+            .iter()
+            .zip(&snaps)
+            .filter_map(|(&s, hit)| Some((s, hit.as_ref()?.point)))
+            .unzip();
+        match fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS) {
+            Some(fit) if fit.motion.is_finite() => pose = fit.motion,
+            _ => break,
+        }
+    }
+    for (marker, hit) in cluster.markers.iter_mut().zip(snaps) {
+        marker.location = hit.map(|h| h.location);
+        if let Some(h) = hit {
+            marker.current = h.point;
+        }
+        marker.local_sum = Vec3::ZERO;
+        marker.local_count = 0;
+    }
+}
+
+/// Fits the cluster's pose to its located markers, records it, and returns it.
+fn refit(cluster: &mut Cluster, body_size: f32) -> Option<PoseFit> {
+    let (from, to): (Vec<Vec3>, Vec<Vec3>) = cluster
+        .markers
+        .iter()
+        .filter(|m| m.location.is_some())
+        .map(|m| (m.layout0, m.current))
+        .unzip();
+    let fit = fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS).filter(|f| f.motion.is_finite());
+    cluster.fit = fit;
+    let fit = fit?;
+    cluster.history.insert(0, fit.motion);
+    cluster.history.truncate(super::pose::PREDICTION_FRAMES);
+    let back = fit.motion.inverse();
+    for marker in cluster.markers.iter_mut().filter(|m| m.location.is_some()) {
+        marker.local_sum += back.apply(marker.current);
+        marker.local_count += 1;
+    }
+    Some(fit)
+}
+
+/// A pose's confidence: its residual against 0.4 % of body size, and the
+/// share of markers that agree with it (half or fewer: none).
+fn pose_confidence(fit: &PoseFit, located: usize, total: usize, body_size: f32) -> f32 {
+    let residual = falloff(fit.residual / (0.004 * body_size));
+    let agree = fit.inlier_share * located as f32 / total.max(1) as f32;
+    residual.min(((agree - 0.5) / 0.3).clamp(0.0, 1.0))
+}
+
+/// Tracks each body segment's pose from its cluster of virtual markers (see
+/// the [module docs](super)): markers ride the surface within a topology
+/// segment, the cluster is registered onto each rebuilt mesh, and the pose
+/// is a robust fit of the frame-0 layout onto the markers, written to the
+/// segment's joint as a [`SegmentPose`].
+#[allow(clippy::too_many_arguments)]
+pub fn track_segments(
+    mut commands: Commands,
+    clock: Res<SequenceClock>,
+    mut state: ResMut<SegmentClusters>,
+    mut meshes: Query<(&MeshFrame, &mut SurfaceIndex, Option<&mut IndexState>), With<Mesh>>,
+    joints: JointQuery<'_, '_>,
+    pairs: Query<&PointPair>,
+    mut poses: Query<&mut SegmentPose>,
+) -> Result {
+    let (mesh, mut index, index_state) = meshes.single_mut().map_err(|_| SnapError::NoIndex)?;
+    let t = clock.frames_loaded.saturating_sub(1);
+    if t == 0 {
+        let body_size = BodySize::of(mesh).0;
+        let settings = state.settings;
+        state.clusters = build_clusters(mesh, &joints, &pairs, &settings, body_size);
+        state.body_size = body_size;
+        state.topology = Some(mesh.topology);
+        for cluster in &mut state.clusters {
+            refit(cluster, body_size);
+            commands.entity(cluster.joint).insert(SegmentPose::IDENTITY);
+        }
+        return Ok(());
+    }
+    let body_size = state.body_size;
+    let rebuilt = state.topology != Some(mesh.topology);
+    state.topology = Some(mesh.topology);
+    if rebuilt {
+        if let Some(mut index_state) = index_state {
+            index_state.refresh(&mut index, mesh)?;
+        }
+        let surface = Surface {
+            mesh,
+            index: &index.0,
+        };
+        for cluster in &mut state.clusters {
+            register(cluster, &surface, body_size);
+        }
+    } else {
+        for cluster in &mut state.clusters {
+            for marker in &mut cluster.markers {
+                if let Some(p) = marker.location.and_then(|l| mesh.evaluate(l)) {
+                    marker.current = p;
+                } else {
+                    marker.location = None;
+                }
+            }
+        }
+    }
+    for cluster in &mut state.clusters {
+        let total = cluster.markers.len();
+        let located = cluster
+            .markers
+            .iter()
+            .filter(|m| m.location.is_some())
+            .count();
+        let Ok(mut pose) = poses.get_mut(cluster.joint) else {
+            continue;
+        };
+        match refit(cluster, body_size) {
+            Some(fit) => {
+                *pose = SegmentPose {
+                    rotation: fit.motion.rotation_f32(),
+                    translation: fit.motion.translation.as_vec3(),
+                    residual: fit.residual,
+                    confidence: pose_confidence(&fit, located, total, body_size),
+                };
+            }
+            // Too few markers left to fit: the last pose stands, and says so.
+            None => pose.confidence = 0.0,
+        }
+    }
+    Ok(())
+}

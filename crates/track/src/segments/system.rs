@@ -12,7 +12,7 @@ use voltrack_spatial::{IndexState, SnapError, SurfaceIndex};
 
 use super::cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
 use super::pose::{PoseFit, fit_pose, predict_pose};
-use crate::anchored::{BodySize, Surface, falloff};
+use crate::anchored::{BodySize, NormalSnap, Surface, falloff};
 use crate::geometry::RigidMotion;
 
 /// One virtual marker of a segment's cluster.
@@ -217,10 +217,13 @@ fn build_clusters(
 
 /// Carries a cluster onto a rebuilt mesh: from the predicted pose, each
 /// marker (as the last segment saw it) is snapped with its normal and the
-/// pose refitted to the snaps, a few rounds (a point-to-plane registration
-/// of the whole segment, which a single patch's cylinder cannot pin).
+/// pose refitted to the snaps, a few rounds with a gate that shrinks (a
+/// point-to-plane registration of the whole segment, which a single patch's
+/// cylinder cannot pin). A foot that strikes the floor stops at once and
+/// the prediction overshoots: when the registration from the prediction
+/// loses a fifth of the markers, the last pose is tried as a start too, and
+/// wins if it keeps a quarter more.
 fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
-    let mut pose = predict_pose(&cluster.history, cluster.centroid0);
     // A marker that was an outlier of the last fit starts again from its layout.
     let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {
         fit.is_some_and(|f| last.apply(m.layout0).distance(m.current) > 3.0 * f.scale)
@@ -237,13 +240,55 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
             }
         })
         .collect();
-    let gate = 0.01 * body_size;
+    let predicted = predict_pose(&cluster.history, cluster.centroid0);
+    let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
+    // The prediction is trusted unless its registration lost markers that
+    // the last pose's keeps: along a limb both keep most markers, and the
+    // prediction knows better where the limb went.
+    let kept = |r: &Registration| r.snaps.iter().flatten().count();
+    if cluster.history.len() > 1 && kept(&best) < cluster.markers.len() * 4 / 5 {
+        let still = registration(last, &starts, &cluster.markers, surface, body_size);
+        if kept(&still) * 4 > kept(&best) * 5 {
+            best = still;
+        }
+    }
+    for (marker, hit) in cluster.markers.iter_mut().zip(best.snaps) {
+        marker.location = hit.map(|h| h.location);
+        if let Some(h) = hit {
+            marker.current = h.point;
+        }
+        marker.local_sum = Vec3::ZERO;
+        marker.local_count = 0;
+    }
+}
+
+/// Where one registration start ended.
+struct Registration {
+    snaps: Vec<Option<NormalSnap>>,
+}
+
+/// Registers the markers (at `starts`, frame-0 space) from `pose`; see [`register`].
+fn registration(
+    mut pose: RigidMotion,
+    starts: &[Vec3],
+    markers: &[Marker],
+    surface: &Surface<'_>,
+    body_size: f32,
+) -> Registration {
     let search = 0.015 * body_size;
     let mut snaps = vec![None; starts.len()];
     for round in 0..REGISTRATION_ROUNDS {
-        for ((slot, &start), marker) in snaps.iter_mut().zip(&starts).zip(&cluster.markers) {
+        // From 2.5 % of body size down to 1 %, geometrically.
+        let share = round as f32 / (REGISTRATION_ROUNDS - 1).max(1) as f32;
+        let gate = body_size * 0.025 * (0.01f32 / 0.025).powf(share);
+        for ((slot, &start), marker) in snaps.iter_mut().zip(starts).zip(markers) {
             *slot = surface
-                .snap_with_normal(pose.apply(start), pose.rotate(marker.normal0), 0.5, search)
+                .snap_with_normal(
+                    pose.apply(start),
+                    pose.rotate(marker.normal0),
+                    0.5,
+                    search.max(gate),
+                )
                 .filter(|s| s.distance <= gate && s.normal_cos >= 0.5);
         }
         if round + 1 == REGISTRATION_ROUNDS {
@@ -259,14 +304,7 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
             _ => break,
         }
     }
-    for (marker, hit) in cluster.markers.iter_mut().zip(snaps) {
-        marker.location = hit.map(|h| h.location);
-        if let Some(h) = hit {
-            marker.current = h.point;
-        }
-        marker.local_sum = Vec3::ZERO;
-        marker.local_count = 0;
-    }
+    Registration { snaps }
 }
 
 /// Fits the cluster's pose to its located markers, records it, and returns it.

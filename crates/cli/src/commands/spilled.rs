@@ -172,8 +172,13 @@ pub fn functional_centres(run: &SpilledRun, calibration: &Calibration) -> Result
             }
         })?;
         let name = run.joint_names().nth(j).unwrap_or("?");
+        let undetermined = if fit.condition < voltrack::track::centre::MIN_CONDITION {
+            "; a direction the motion did not determine (a hinge's axis) is kept at the tracked centre"
+        } else {
+            ""
+        };
         lines.push(format!(
-            "  {:<16} functional centre {:.4} from the tracked centre, {:.4} from the pair midpoint (mean; condition {:.1e})",
+            "  {:<16} functional centre {:.4} from the tracked centre, {:.4} from the pair midpoint (mean; condition {:.1e}{undetermined})",
             name,
             to_tracked / n as f64,
             to_midpoint / n as f64,

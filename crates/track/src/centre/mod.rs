@@ -5,5 +5,5 @@
 mod functional;
 mod offset;
 
-pub use functional::{FunctionalCentre, functional_centre};
+pub use functional::{FunctionalCentre, MIN_CONDITION, functional_centre};
 pub use offset::{JointReference, OffsetCentroidPlugin, offset_centroid};

@@ -539,3 +539,51 @@ fn contact_brings_the_hands_to_the_body_and_needs_arms() {
         "{error}"
     );
 }
+
+#[test]
+fn true_segment_rotations_turn_each_joints_children_with_it() {
+    let c = Character::load(&fixture("RiggedFigure.glb")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = SynthOptions {
+        frames: 12,
+        segmenting: Segmenting::Off,
+        ..SynthOptions::default()
+    };
+    synthesize(&c, &options, dir.path()).unwrap();
+    let names = c.joint_names();
+    let parents = c.joint_parents();
+    let rows = read_csv(&dir.path().join("truth/rotations.csv"));
+    assert_eq!(rows[0], ["frame", "time", "joint", "qw", "qx", "qy", "qz"]);
+    assert_eq!(rows.len() - 1, options.frames * names.len());
+    let joints = read_csv(&dir.path().join("truth/joints.csv"));
+    let at = |table: &[Vec<String>], f: usize, j: usize, from: usize| -> Vec<f32> {
+        let row = &table[1 + f * names.len() + j];
+        assert_eq!(row[2], names[j]);
+        row[from..].iter().map(|v| v.parse().unwrap()).collect()
+    };
+    let mut turned = 0.0f32;
+    for f in 0..options.frames {
+        for (child, parent) in parents.iter().enumerate() {
+            let Some(j) = *parent else { continue };
+            let q = at(&rows, f, j, 3);
+            let q = glam::Quat::from_xyzw(q[1], q[2], q[3], q[0]);
+            assert!((q.length() - 1.0).abs() < 1e-5);
+            if f == 0 {
+                assert!(q.angle_between(glam::Quat::IDENTITY) < 1e-5);
+            }
+            let p = |f: usize, k: usize| Vec3::from_slice(&at(&joints, f, k, 3));
+            let bone0 = p(0, child) - p(0, j);
+            let bone = p(f, child) - p(f, j);
+            // The child hangs from the joint's node: its bone turns with the joint's segment.
+            assert!(
+                (q * bone0 - bone).length() < 1e-4 * bone0.length().max(1e-3) + 1e-5,
+                "frame {f}, {} → {}: {bone0} turned {} against {bone}",
+                names[j],
+                names[child],
+                q * bone0
+            );
+            turned = turned.max(q.angle_between(glam::Quat::IDENTITY));
+        }
+    }
+    assert!(turned > 0.1, "the clip barely moves: {turned} rad");
+}

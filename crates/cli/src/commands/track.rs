@@ -231,7 +231,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration = Calibration::load(&calibration_path)?;
     if args.method == MethodArg::Anchored && !calibration.has_parents() {
         tracing::warn!(
-            "{}: no joint names a `parent`, so the joints have no bones: joint centres turn with their pair's axis only and bone lengths are not checked",
+            "{}: no joint names a `parent`, so the joints have no bones: no segment poses are tracked, joint centres turn with their pair's axis only and bone lengths are not checked",
             calibration_path.display()
         );
     }

@@ -181,6 +181,25 @@ fn build_clusters(
             }
         }
     }
+    let name = |e: Entity| joints.get(e).map_or("?", |j| j.1.name.as_str());
+    for ((_, joint, child, _), vertices) in segments.iter().zip(&chosen) {
+        if vertices.is_empty() {
+            tracing::warn!(
+                "segment `{}` → `{}`: fewer than {} vertices of frame {} qualify as markers, so it has no pose; the joints' centres come from their pairs alone",
+                name(*joint),
+                name(*child),
+                settings.min_markers,
+                mesh.frame_index
+            );
+        } else {
+            tracing::debug!(
+                "segment `{}` → `{}`: {} markers",
+                name(*joint),
+                name(*child),
+                vertices.len()
+            );
+        }
+    }
     segments
         .iter()
         .zip(chosen)

@@ -396,3 +396,33 @@ fn rotating_a_joint_subtree_turns_what_hangs_below_it() {
     c.posed_positions(&none, &mut after);
     assert_eq!(before, after);
 }
+
+#[test]
+fn an_accessor_of_the_wrong_shape_is_refused_before_it_is_read() {
+    // Found by `cargo fuzz run gltf_load`: the gltf crate's weight reader asserted.
+    let bytes = std::fs::read(fixture("fuzz/weights-stride-too-small.glb")).unwrap();
+    let e = Character::from_slice(&bytes, Path::new("fuzzed.glb"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("fuzzed.glb: accessor 4: buffer view 2 has a byte stride of 12"),
+        "{e}"
+    );
+
+    // The tiny file with its rotation keys declared VEC3: named, not read.
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_tiny(dir.path());
+    let json = std::fs::read_to_string(&path).unwrap();
+    let bad = json.replacen(
+        r#"{"bufferView": 4, "componentType": 5126, "count": 3, "type": "VEC4"}"#,
+        r#"{"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC3"}"#,
+        1,
+    );
+    assert_ne!(bad, json);
+    std::fs::write(&path, bad).unwrap();
+    let e = Character::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("accessor 4 (values of animation 0 channel 1) is Vec3 of F32"),
+        "{e}"
+    );
+}

@@ -56,6 +56,7 @@ impl Buffers {
         }
         let buffers = Self(data);
         buffers.check_accessors(&gltf.document, path)?;
+        super::semantics::check_semantics(&gltf.document, path)?;
         Ok(buffers)
     }
 
@@ -94,7 +95,17 @@ impl Buffers {
         if count == 0 {
             return Ok(());
         }
-        let stride = view.stride().unwrap_or(size).max(size);
+        if let Some(stride) = view.stride().filter(|&s| s < size) {
+            // The gltf crate's readers assert on it.
+            return Err(parse(
+                path,
+                format!(
+                    "{what}: buffer view {} has a byte stride of {stride}, less than one element ({size} bytes)",
+                    view.index()
+                ),
+            ));
+        }
+        let stride = view.stride().unwrap_or(size);
         let needed = (count - 1)
             .checked_mul(stride)
             .and_then(|n| n.checked_add(size))

@@ -15,6 +15,7 @@
 mod animation;
 mod buffers;
 mod character;
+mod semantics;
 mod source;
 
 pub use animation::{Channel, Clip, Curve, Interpolation, Property};

@@ -409,6 +409,13 @@ fn an_accessor_of_the_wrong_shape_is_refused_before_it_is_read() {
         "{e}"
     );
 
+    // Also found by fuzzing: a target path the gltf crate does not validate.
+    let bytes = std::fs::read(fixture("fuzz/unknown-animation-path.glb")).unwrap();
+    let e = Character::from_slice(&bytes, Path::new("fuzzed.glb"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("animates an unknown property"), "{e}");
+
     // The tiny file with its rotation keys declared VEC3: named, not read.
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiny(dir.path());
@@ -423,6 +430,22 @@ fn an_accessor_of_the_wrong_shape_is_refused_before_it_is_read() {
     let e = Character::load(&path).unwrap_err().to_string();
     assert!(
         e.contains("accessor 4 (values of animation 0 channel 1) is Vec3 of F32"),
+        "{e}"
+    );
+
+    // A channel aimed at a node that does not exist.
+    let json = std::fs::read_to_string(&path).unwrap();
+    let fixed = json.replacen(
+        r#""count": 4, "type": "VEC3"}"#,
+        r#""count": 3, "type": "VEC4"}"#,
+        1,
+    );
+    let bad = fixed.replacen(r#""node": 1"#, r#""node": 7"#, 1);
+    assert_ne!(bad, fixed);
+    std::fs::write(&path, bad).unwrap();
+    let e = Character::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("targets node 7, but the file has 2 nodes"),
         "{e}"
     );
 }

@@ -2,14 +2,16 @@
 //!
 //! The gltf crate's readers assume them (a `WEIGHTS_0` accessor declared
 //! `SCALAR` makes its `VEC4` reader assert, an `I8` one reach
-//! `unreachable!`), so a file that breaks them must be refused first, with
-//! the accessor and its use named.
+//! `unreachable!`), and it does not validate animation targets (an unknown
+//! path or node index panics when read), so a file that breaks them must be
+//! refused first, with the accessor or channel named.
 
 use std::path::Path;
 
 use gltf::Semantic;
 use gltf::accessor::{DataType, Dimensions};
 use gltf::animation::Property;
+use gltf::json::validation::Checked;
 
 use super::buffers::parse;
 use crate::IoError;
@@ -55,8 +57,38 @@ fn check(
     ))
 }
 
+/// Animation channel targets, which the gltf crate does not validate
+/// (`Target::node` and `Target::property` unwrap): a node index in range and
+/// a known property.
+fn check_targets(document: &gltf::Document, path: &Path) -> Result<(), IoError> {
+    let nodes = document.as_json().nodes.len();
+    for (a, animation) in document.as_json().animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let node = channel.target.node.value();
+            if node >= nodes {
+                return Err(parse(
+                    path,
+                    format!(
+                        "animation {a} channel {c} targets node {node}, but the file has {nodes} nodes"
+                    ),
+                ));
+            }
+            if !matches!(channel.target.path, Checked::Valid(_)) {
+                return Err(parse(
+                    path,
+                    format!(
+                        "animation {a} channel {c} animates an unknown property (glTF knows translation, rotation, scale and weights)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks every accessor the reader reads against the use it is put to.
 pub(crate) fn check_semantics(document: &gltf::Document, path: &Path) -> Result<(), IoError> {
+    check_targets(document, path)?;
     for mesh in document.meshes() {
         for primitive in mesh.primitives() {
             let at = format!("mesh {} primitive {}", mesh.index(), primitive.index());

@@ -416,6 +416,13 @@ fn an_accessor_of_the_wrong_shape_is_refused_before_it_is_read() {
         .to_string();
     assert!(e.contains("animates an unknown property"), "{e}");
 
+    // And one that the gltf crate's own validation indexed unchecked.
+    let bytes = std::fs::read(fixture("fuzz/position-accessor-out-of-range.glb")).unwrap();
+    let e = Character::from_slice(&bytes, Path::new("fuzzed.glb"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("attribute Positions names accessor"), "{e}");
+
     // The tiny file with its rotation keys declared VEC3: named, not read.
     let dir = tempfile::tempdir().unwrap();
     let path = write_tiny(dir.path());

@@ -94,7 +94,7 @@ impl Character {
 
     /// Parses glTF or GLB bytes; `path` names the file in errors and locates external buffers.
     pub fn from_slice(bytes: &[u8], path: &Path) -> Result<Self, IoError> {
-        let mut gltf = gltf::Gltf::from_slice(bytes).map_err(|e| parse(path, e.to_string()))?;
+        let mut gltf = super::semantics::open(bytes, path)?;
         let buffers = Buffers::load(&mut gltf, path)?;
         build(&gltf.document, &buffers, path)
     }

@@ -57,6 +57,47 @@ fn check(
     ))
 }
 
+/// Parses glTF or GLB bytes and validates them as the gltf crate does, after
+/// the one check its validation skips: a primitive's `POSITION` accessor
+/// index is used unchecked there (an index past the accessors panicked).
+pub(crate) fn open(bytes: &[u8], path: &Path) -> Result<gltf::Gltf, IoError> {
+    use gltf::json::validation::Validate;
+    let gltf =
+        gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| parse(path, e.to_string()))?;
+    let root = gltf.document.as_json();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &primitive.attributes {
+                if index.value() >= root.accessors.len() {
+                    let semantic = match semantic {
+                        Checked::Valid(s) => format!("{s:?}"),
+                        Checked::Invalid => "(unknown)".to_owned(),
+                    };
+                    return Err(parse(
+                        path,
+                        format!(
+                            "mesh {m} primitive {p}: attribute {semantic} names accessor {}, but the file has {}",
+                            index.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let mut errors = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |at, error| {
+        errors.push(format!("{}: {error}", at()));
+    });
+    if let Some(first) = errors.first() {
+        return Err(parse(
+            path,
+            format!("invalid glTF: {first} ({} problems in all)", errors.len()),
+        ));
+    }
+    Ok(gltf)
+}
+
 /// Animation channel targets, which the gltf crate does not validate
 /// (`Target::node` and `Target::property` unwrap): a node index in range and
 /// a known property.

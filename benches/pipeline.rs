@@ -1,6 +1,8 @@
 //! `voltrack track` end to end on a capture-sized sequence: a 270-frame,
 //! 65,000-triangle OBJ sequence from the demo generator (rebuilt every 5
-//! frames), side by side with decoding alone and with tracking alone.
+//! frames), side by side with decoding alone and with tracking alone; and
+//! the same frames as one Alembic archive (connectivity stored once per
+//! rebuild, as Alembic does), decoded alone and tracked.
 //!
 //! ```text
 //! cargo bench --bench pipeline
@@ -9,13 +11,16 @@
 //!
 //! The sequence is written once to `target/bench-data/` and reused.
 
+#[path = "../crates/io/tests/support/ogawa_writer.rs"]
+mod ogawa_writer;
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use voltrack::core::{StageTimings, TrackSystems};
 use voltrack::io::demo::DemoLimb;
-use voltrack::io::{DecodeStats, FrameSource, MemorySource, ObjSequence, write_obj};
+use voltrack::io::{AlembicSource, DecodeStats, FrameSource, MemorySource, ObjSequence, write_obj};
 use voltrack::prelude::*;
 
 fn env_usize(name: &str, default: usize) -> usize {
@@ -54,6 +59,27 @@ fn sequence_dir(demo: &DemoLimb) -> PathBuf {
         std::fs::write(&complete, "").unwrap();
     }
     dir
+}
+
+/// The demo's frames as one Alembic archive beside the OBJ folder.
+fn alembic_archive(demo: &DemoLimb, frames: &[MeshFrame]) -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("target/bench-data")
+        .join(format!("demo-{}f-{}t.abc", demo.frames, demo.triangles));
+    if !path.exists() {
+        let samples: Vec<ogawa_writer::Sample> = frames
+            .iter()
+            .map(|f| {
+                let p: Vec<[f32; 3]> = f.positions.iter().map(|v| v.to_array()).collect();
+                ogawa_writer::Sample::from_triangles(&p, &f.triangles)
+            })
+            .collect();
+        let bytes = ogawa_writer::mesh_archive_at(&samples, None, true, demo.fps);
+        let partial = path.with_extension("abc.partial");
+        std::fs::write(&partial, bytes).unwrap();
+        std::fs::rename(&partial, &path).unwrap();
+    }
+    path
 }
 
 fn track(source: impl FrameSource + 'static, demo: &DemoLimb) -> Tracker {
@@ -129,6 +155,29 @@ fn bench_pipeline(c: &mut Criterion) {
     // The published method in the same run: the default's cost is read against it.
     group.bench_function("track_obj_prefetched_paper", |b| {
         b.iter(|| track_with(ObjSequence::open(&dir, 30.0).unwrap(), &demo, Method::Paper))
+    });
+    let abc = alembic_archive(&demo, &frames);
+    group.bench_function("alembic_decode_only", |b| {
+        b.iter(|| {
+            let mut source = AlembicSource::open(&abc, None).unwrap();
+            let mut n = 0;
+            while let Some(f) = source.next_frame() {
+                n += f.unwrap().triangles.len();
+            }
+            n
+        })
+    });
+    group.bench_function("track_alembic", |b| {
+        b.iter(|| track(AlembicSource::open(&abc, None).unwrap(), &demo))
+    });
+    group.bench_function("track_alembic_paper", |b| {
+        b.iter(|| {
+            track_with(
+                AlembicSource::open(&abc, None).unwrap(),
+                &demo,
+                Method::Paper,
+            )
+        })
     });
     group.finish();
 }

@@ -270,3 +270,132 @@ impl TrackPlugin for OffsetCentroidPlugin {
         pipeline.add_systems(offset_centroid.in_set(TrackSystems::Centroid));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use bevy_ecs::schedule::Schedule;
+    use voltrack_core::{PairCalibration, PairOf, TrackedPoint};
+
+    use super::*;
+
+    fn point(p: Vec3) -> TrackedPoint {
+        TrackedPoint {
+            current: p,
+            ..TrackedPoint::default()
+        }
+    }
+
+    /// A shoulder (root, with a pose) and an elbow below it (no pose of its
+    /// own), each with a pair across the limb.
+    struct Arm {
+        world: World,
+        schedule: Schedule,
+        shoulder: Entity,
+        elbow: Entity,
+        pairs: [Entity; 2],
+    }
+
+    const SHOULDER: Vec3 = Vec3::new(0.0, 1.4, 0.0);
+    const ELBOW: Vec3 = Vec3::new(0.3, 1.4, 0.0);
+    const HALF_WIDTH: Vec3 = Vec3::new(0.0, 0.0, 0.04);
+
+    impl Arm {
+        fn new() -> Self {
+            let mut world = World::new();
+            world.insert_resource(SequenceClock {
+                frames_loaded: 1,
+                ..SequenceClock::default()
+            });
+            world.insert_resource(TrackSettings::default());
+            let shoulder = world
+                .spawn((JointLocator::new("shoulder", 0), CalibratedCentre(SHOULDER)))
+                .id();
+            let elbow = world
+                .spawn((
+                    JointLocator::new("elbow", 1),
+                    ParentJoint(shoulder),
+                    CalibratedCentre(ELBOW),
+                ))
+                .id();
+            let pairs = [(shoulder, SHOULDER), (elbow, ELBOW)].map(|(joint, at)| {
+                world
+                    .spawn((
+                        PointPair {
+                            a: point(at - HALF_WIDTH),
+                            b: point(at + HALF_WIDTH),
+                        },
+                        PairCalibration {
+                            frame0: [voltrack_core::Anchor::Vertex(0); 2],
+                            frame1: None,
+                        },
+                        PairOf(joint),
+                    ))
+                    .id()
+            });
+            let mut schedule = Schedule::default();
+            schedule.add_systems(offset_centroid);
+            Self {
+                world,
+                schedule,
+                shoulder,
+                elbow,
+                pairs,
+            }
+        }
+
+        /// Moves both pairs by `shift` and runs a later frame.
+        fn frame(&mut self, shift: Vec3) {
+            self.world.resource_mut::<SequenceClock>().frames_loaded += 1;
+            for (pair, at) in self.pairs.iter().zip([SHOULDER, ELBOW]) {
+                let mut pair = self.world.get_mut::<PointPair>(*pair).unwrap();
+                pair.a.current = at - HALF_WIDTH + shift;
+                pair.b.current = at + HALF_WIDTH + shift;
+            }
+            self.schedule.run(&mut self.world);
+        }
+
+        fn joint(&self, e: Entity) -> &JointLocator {
+            self.world.get::<JointLocator>(e).unwrap()
+        }
+    }
+
+    #[test]
+    fn a_centre_is_the_confidence_weighted_mean_of_the_pairs_and_the_poses() {
+        let mut arm = Arm::new();
+        arm.schedule.run(&mut arm.world);
+        assert!(arm.joint(arm.shoulder).position.distance(SHOULDER) < 1e-6);
+        // The pairs say the arm moved 2 cm along x; the upper arm's pose says
+        // 4 cm and a small turn. Both are fully confident.
+        let turn = Quat::from_rotation_y(0.05);
+        let pose = SegmentPose {
+            rotation: turn,
+            translation: Vec3::new(0.04, 0.0, 0.0) + SHOULDER - turn * SHOULDER,
+            residual: 0.0,
+            confidence: 1.0,
+        };
+        arm.world.entity_mut(arm.shoulder).insert(pose);
+        let shift = Vec3::new(0.02, 0.0, 0.0);
+        arm.frame(shift);
+        let shoulder = arm.joint(arm.shoulder);
+        let expected = (SHOULDER + shift + pose.apply(SHOULDER)) / 2.0;
+        assert!(
+            shoulder.position.distance(expected) < 1e-5,
+            "{}",
+            shoulder.position
+        );
+        assert_eq!(shoulder.rotation, Some(turn));
+        // The elbow has no pose: the upper arm's carries it, beside its pair.
+        let elbow = arm.joint(arm.elbow).position;
+        let expected = (ELBOW + shift + pose.apply(ELBOW)) / 2.0;
+        assert!(elbow.distance(expected) < 1e-5, "{elbow}");
+
+        // A lost pose hands the centre back to the pairs.
+        arm.world
+            .get_mut::<SegmentPose>(arm.shoulder)
+            .unwrap()
+            .confidence = 0.0;
+        arm.frame(shift);
+        let shoulder = arm.joint(arm.shoulder).position;
+        assert!(shoulder.distance(SHOULDER + shift) < 1e-4, "{shoulder}");
+    }
+}

@@ -65,6 +65,16 @@ fn tracks_an_obj_sequence_into_csv_and_json() {
     demo_sequence(&seq, 6);
     let result = track(&seq, &seq.join("calibration.ron"), &out);
     assert!(result.status.success(), "{}", text(&result.stderr));
+    // The run summary says how each segment's pose held.
+    let stdout = text(&result.stdout);
+    assert!(
+        stdout.contains("segment poses (marker clusters):"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("  shoulder → elbow: 40 markers"),
+        "{stdout}"
+    );
     let joints = std::fs::read_to_string(out.join("joints.csv")).unwrap();
     let points = std::fs::read_to_string(out.join("points.csv")).unwrap();
     insta::assert_snapshot!("joints_csv", joints);

@@ -225,6 +225,48 @@ pub fn print_timings(world: &bevy_ecs::world::World) {
     );
 }
 
+/// One line per tracked body segment: its markers, and how sure its pose
+/// was over the take (the joint centres it carries say so frame by frame).
+pub fn segment_lines(world: &bevy_ecs::world::World) -> Vec<String> {
+    use voltrack::core::JointLocator;
+    use voltrack::track::segments::SegmentClusters;
+    let Some(state) = world.get_resource::<SegmentClusters>() else {
+        return Vec::new();
+    };
+    let name = |e| {
+        world
+            .get::<JointLocator>(e)
+            .map_or("?".to_owned(), |j| j.name.clone())
+    };
+    let mut lines = Vec::new();
+    for cluster in &state.clusters {
+        let located = cluster
+            .markers
+            .iter()
+            .filter(|m| m.location.is_some())
+            .count();
+        let record = &cluster.record;
+        let unsure = if record.unsure_frames > 0 {
+            format!(", below the threshold on {} frames", record.unsure_frames)
+        } else {
+            String::new()
+        };
+        lines.push(format!(
+            "  {} → {}: {} markers ({} on the last frame), pose confidence mean {:.2}, lowest {:.2}{unsure}",
+            name(cluster.joint),
+            name(cluster.child),
+            cluster.markers.len(),
+            located,
+            record.mean(),
+            record.lowest
+        ));
+    }
+    if !lines.is_empty() {
+        lines.insert(0, "segment poses (marker clusters):".to_owned());
+    }
+    lines
+}
+
 /// Runs `voltrack track`.
 pub fn run(args: &TrackArgs) -> Result<()> {
     let calibration_path = args.calibration_path()?;
@@ -270,6 +312,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     summary.extend(super::spilled::functional_centres(&run, &calibration)?);
     let written =
         super::export::write_outputs_spilled(&mut run, &calibration, &args.export, &args.out)?;
+    summary.extend(segment_lines(tracker.pipeline_mut().world()));
     for line in summary {
         println!("{line}");
     }

@@ -39,7 +39,7 @@ use voltrack_core::{Pipeline, TrackPlugin, TrackSystems};
 
 pub use cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
 pub use pose::{PoseFit, fit_pose, predict_pose};
-pub use system::{Cluster, Marker, SegmentClusters, track_segments};
+pub use system::{Cluster, Marker, PoseRecord, SegmentClusters, track_segments};
 
 /// Segment poses from marker clusters: [`track_segments`] in the Snap stage,
 /// after the anchored snap (which places frame 0's pairs it reads).

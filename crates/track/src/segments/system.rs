@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 use voltrack_core::{
     CalibratedCentre, JointLocator, JointPairs, Mesh, MeshFrame, ParentJoint, PointPair,
-    SegmentPose, SequenceClock, SurfaceLocation, TopologyKey,
+    SegmentPose, SequenceClock, SurfaceLocation, TopologyKey, TrackSettings,
 };
 use voltrack_spatial::{IndexState, SnapError, SurfaceIndex};
 
@@ -60,6 +60,43 @@ pub struct Cluster {
     pub history: Vec<RigidMotion>,
     /// The last robust fit.
     pub fit: Option<PoseFit>,
+    /// How sure the poses were over the frames so far.
+    pub record: PoseRecord,
+}
+
+/// A segment's pose confidence over the frames tracked so far.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PoseRecord {
+    /// Frames with a pose.
+    pub frames: usize,
+    /// Sum of the poses' confidences.
+    pub confidence_sum: f64,
+    /// The lowest confidence seen (1 before any frame).
+    pub lowest: f32,
+    /// Frames whose pose was below the confidence threshold.
+    pub unsure_frames: usize,
+}
+
+impl PoseRecord {
+    fn add(&mut self, confidence: f32, threshold: f32) {
+        if self.frames == 0 {
+            self.lowest = 1.0;
+        }
+        self.frames += 1;
+        self.confidence_sum += f64::from(confidence);
+        self.lowest = self.lowest.min(confidence);
+        self.unsure_frames += usize::from(confidence < threshold);
+    }
+
+    /// The mean confidence, 1 before any frame.
+    #[must_use]
+    pub fn mean(&self) -> f64 {
+        if self.frames == 0 {
+            1.0
+        } else {
+            self.confidence_sum / self.frames as f64
+        }
+    }
 }
 
 /// Every segment's cluster, chosen on frame 0.
@@ -229,6 +266,7 @@ fn build_clusters(
                 centroid0,
                 history: Vec::new(),
                 fit: None,
+                record: PoseRecord::default(),
             }
         })
         .collect()
@@ -364,6 +402,7 @@ fn pose_confidence(fit: &PoseFit, located: usize, total: usize, body_size: f32) 
 pub fn track_segments(
     mut commands: Commands,
     clock: Res<SequenceClock>,
+    settings: Res<TrackSettings>,
     mut state: ResMut<SegmentClusters>,
     mut meshes: Query<(&MeshFrame, &mut SurfaceIndex, Option<&mut IndexState>), With<Mesh>>,
     joints: JointQuery<'_, '_>,
@@ -374,8 +413,8 @@ pub fn track_segments(
     let t = clock.frames_loaded.saturating_sub(1);
     if t == 0 {
         let body_size = BodySize::of(mesh).0;
-        let settings = state.settings;
-        state.clusters = build_clusters(mesh, &joints, &pairs, &settings, body_size);
+        let cluster_settings = state.settings;
+        state.clusters = build_clusters(mesh, &joints, &pairs, &cluster_settings, body_size);
         state.body_size = body_size;
         state.topology = Some(mesh.topology);
         for cluster in &mut state.clusters {
@@ -431,6 +470,9 @@ pub fn track_segments(
             // Too few markers left to fit: the last pose stands, and says so.
             None => pose.confidence = 0.0,
         }
+        cluster
+            .record
+            .add(pose.confidence, settings.confidence_threshold);
     }
     Ok(())
 }

@@ -10,7 +10,7 @@
 //!   first child) gets about 40 markers on its middle part ([`cluster`]).
 //! - Within a topology segment each marker rides its triangle exactly.
 //! - On a rebuilt mesh the whole cluster is registered at once: its pose is
-//!   predicted from the last three, each marker (as the last segment saw it)
+//!   predicted from the last four, each marker (as the last segment saw it)
 //!   is snapped with its normal, and the pose is refitted to the snaps.
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that

@@ -65,7 +65,7 @@ pub struct Cluster {
 }
 
 /// A segment's pose confidence over the frames tracked so far.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseRecord {
     /// Frames with a pose.
     pub frames: usize,
@@ -77,11 +77,19 @@ pub struct PoseRecord {
     pub unsure_frames: usize,
 }
 
+impl Default for PoseRecord {
+    fn default() -> Self {
+        Self {
+            frames: 0,
+            confidence_sum: 0.0,
+            lowest: 1.0,
+            unsure_frames: 0,
+        }
+    }
+}
+
 impl PoseRecord {
     fn add(&mut self, confidence: f32, threshold: f32) {
-        if self.frames == 0 {
-            self.lowest = 1.0;
-        }
         self.frames += 1;
         self.confidence_sum += f64::from(confidence);
         self.lowest = self.lowest.min(confidence);
@@ -302,14 +310,14 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
     // The prediction is trusted unless its registration lost markers that
     // the last pose's keeps: along a limb both keep most markers, and the
     // prediction knows better where the limb went.
-    let kept = |r: &Registration| r.snaps.iter().flatten().count();
+    let kept = |snaps: &[Option<NormalSnap>]| snaps.iter().flatten().count();
     if cluster.history.len() > 1 && kept(&best) < cluster.markers.len() * 4 / 5 {
         let still = registration(last, &starts, &cluster.markers, surface, body_size);
         if kept(&still) * 4 > kept(&best) * 5 {
             best = still;
         }
     }
-    for (marker, hit) in cluster.markers.iter_mut().zip(best.snaps) {
+    for (marker, hit) in cluster.markers.iter_mut().zip(best) {
         marker.location = hit.map(|h| h.location);
         if let Some(h) = hit {
             marker.current = h.point;
@@ -319,19 +327,15 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
     }
 }
 
-/// Where one registration start ended.
-struct Registration {
-    snaps: Vec<Option<NormalSnap>>,
-}
-
-/// Registers the markers (at `starts`, frame-0 space) from `pose`; see [`register`].
+/// Registers the markers (at `starts`, frame-0 space) from `pose`; see
+/// [`register`]. Each marker's last snap, `None` where none passed the gate.
 fn registration(
     mut pose: RigidMotion,
     starts: &[Vec3],
     markers: &[Marker],
     surface: &Surface<'_>,
     body_size: f32,
-) -> Registration {
+) -> Vec<Option<NormalSnap>> {
     let search = 0.015 * body_size;
     let mut snaps = vec![None; starts.len()];
     for round in 0..REGISTRATION_ROUNDS {
@@ -361,7 +365,7 @@ fn registration(
             _ => break,
         }
     }
-    Registration { snaps }
+    snaps
 }
 
 /// Fits the cluster's pose to its located markers, records it, and returns it.

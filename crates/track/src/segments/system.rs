@@ -26,23 +26,6 @@ pub struct Marker {
     pub normal0: Vec3,
     /// Its position on the current frame.
     pub current: Vec3,
-    /// Sum of its positions pulled back to frame 0 by the segment's pose over
-    /// the current topology segment: its own shape, noise averaged out.
-    local_sum: Vec3,
-    local_count: u32,
-}
-
-impl Marker {
-    /// Its position in frame 0's space as the current topology segment saw
-    /// it, or its layout before any frame did.
-    #[must_use]
-    pub fn local(&self) -> Vec3 {
-        if self.local_count == 0 {
-            self.layout0
-        } else {
-            self.local_sum / self.local_count as f32
-        }
-    }
 }
 
 /// A body segment's cluster: the markers on the bone from a joint to its first child.
@@ -260,8 +243,6 @@ fn build_clusters(
                         layout0: p,
                         normal0: normals[*v as usize],
                         current: p,
-                        local_sum: Vec3::ZERO,
-                        local_count: 0,
                     })
                 })
                 .collect();
@@ -281,30 +262,19 @@ fn build_clusters(
 }
 
 /// Carries a cluster onto a rebuilt mesh: from the predicted pose, each
-/// marker (as the last segment saw it) is snapped with its normal and the
-/// pose refitted to the snaps, a few rounds with a gate that shrinks (a
-/// point-to-plane registration of the whole segment, which a single patch's
-/// cylinder cannot pin). A foot that strikes the floor stops at once and
+/// marker's frame-0 layout is snapped with its normal and the pose refitted
+/// to the snaps, a few rounds with a gate that shrinks (a point-to-plane
+/// registration of the whole segment, which a single patch's cylinder
+/// cannot pin). The layout is frame 0's, not the shape the last segment
+/// saw: registering that shape would carry any turn of the pose about the
+/// limb's axis on to every later rebuild, where frame 0's shape (a forearm's
+/// flat cross-section, a calf) pulls it back. A foot that strikes the floor stops at once and
 /// the prediction overshoots: when the registration from the prediction
 /// loses a fifth of the markers, the last pose is tried as a start too, and
 /// wins if it keeps a quarter more.
 fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
-    // A marker that was an outlier of the last fit starts again from its layout.
-    let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {
-        fit.is_some_and(|f| last.apply(m.layout0).distance(m.current) > 3.0 * f.scale)
-    };
     let last = cluster.history.first().copied().unwrap_or_default();
-    let starts: Vec<Vec3> = cluster
-        .markers
-        .iter()
-        .map(|m| {
-            if m.location.is_none() || outlier(m, cluster.fit, &last) {
-                m.layout0
-            } else {
-                m.local()
-            }
-        })
-        .collect();
+    let starts: Vec<Vec3> = cluster.markers.iter().map(|m| m.layout0).collect();
     let predicted = predict_pose(&cluster.history, cluster.centroid0);
     let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
     // The prediction is trusted unless its registration lost markers that
@@ -322,8 +292,6 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
         if let Some(h) = hit {
             marker.current = h.point;
         }
-        marker.local_sum = Vec3::ZERO;
-        marker.local_count = 0;
     }
 }
 
@@ -381,11 +349,6 @@ fn refit(cluster: &mut Cluster, body_size: f32) -> Option<PoseFit> {
     let fit = fit?;
     cluster.history.insert(0, fit.motion);
     cluster.history.truncate(super::pose::PREDICTION_FRAMES);
-    let back = fit.motion.inverse();
-    for marker in cluster.markers.iter_mut().filter(|m| m.location.is_some()) {
-        marker.local_sum += back.apply(marker.current);
-        marker.local_count += 1;
-    }
     Some(fit)
 }
 
@@ -479,4 +442,104 @@ pub fn track_segments(
             .add(pose.confidence, settings.confidence_threshold);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DQuat;
+    use voltrack_core::TopologyKey;
+    use voltrack_spatial::TriangleBvh;
+
+    /// A closed-ish tube along y with a flat (elliptic) cross-section, 8 by
+    /// 5 cm across, from y = −0.2 to 0.2, as `rings` × `sectors` quads.
+    fn flat_limb(rings: usize, sectors: usize, phase: f32) -> MeshFrame {
+        let mut positions = Vec::new();
+        for r in 0..=rings {
+            let y = -0.2 + 0.4 * r as f32 / rings as f32;
+            for s in 0..sectors {
+                let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
+                positions.push(Vec3::new(0.04 * phi.cos(), y, 0.025 * phi.sin()));
+            }
+        }
+        let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
+        let mut triangles = Vec::new();
+        for r in 0..rings {
+            for s in 0..sectors {
+                triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
+                triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
+            }
+        }
+        MeshFrame {
+            positions,
+            triangles,
+            topology: TopologyKey(rings as u64),
+            frame_index: 0,
+            time_s: 0.0,
+            origin: "flat limb".into(),
+        }
+    }
+
+    fn twist_deg(motion: &RigidMotion) -> f64 {
+        let q = motion.rotation;
+        let q = if q.w < 0.0 { -q } else { q };
+        (2.0 * q.y.atan2(q.w)).to_degrees()
+    }
+
+    #[test]
+    fn registering_frame_0s_layout_undoes_a_turn_about_the_limb() {
+        let frame0 = flat_limb(60, 48, 0.0);
+        let normals = vertex_normals(&frame0.positions, &frame0.triangles);
+        let markers: Vec<Marker> = (0..frame0.positions.len())
+            .filter(|v| (v / 48) % 6 == 3 && v % 5 == 0 && (10..50).contains(&(v / 48)))
+            .map(|v| Marker {
+                location: None,
+                layout0: frame0.positions[v],
+                normal0: normals[v],
+                current: frame0.positions[v],
+            })
+            .collect();
+        assert!(markers.len() >= 30);
+        // The limb has not moved, but is rebuilt; the last pose is 8° off
+        // about it (what rebuilds of a near-cylinder let accumulate).
+        let rebuilt = flat_limb(53, 41, 0.05);
+        let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
+        let surface = Surface {
+            mesh: &rebuilt,
+            index: &index,
+        };
+        let turned = RigidMotion {
+            rotation: DQuat::from_rotation_y(8f64.to_radians()),
+            translation: glam::DVec3::ZERO,
+        };
+        let body_size = 1.75;
+        let fit = |starts: &[Vec3]| {
+            let snaps = registration(turned, starts, &markers, &surface, body_size);
+            let (from, to): (Vec<Vec3>, Vec<Vec3>) = markers
+                .iter()
+                .zip(&snaps)
+                .filter_map(|(m, s)| Some((m.layout0, s.as_ref()?.point)))
+                .unzip();
+            fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS).unwrap()
+        };
+        let layout: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
+        let from_layout = twist_deg(&fit(&layout).motion);
+        // One registration takes back about half of it (each rebuild then
+        // takes half of the rest).
+        assert!(from_layout.abs() < 5.0, "twist left {from_layout}°");
+        // The shape the last segment saw (frame 0's surface under the turned
+        // pose, pulled back by it) fits the rebuilt limb as well as the turn
+        // does, so registering it keeps the turn: the drift the layout undoes.
+        let seen: Vec<Vec3> = layout
+            .iter()
+            .map(|&p| {
+                let on = surface
+                    .snap_with_normal(turned.apply(p), Vec3::Y, -1.0, 0.05)
+                    .unwrap();
+                turned.inverse().apply(on.point)
+            })
+            .collect();
+        let from_seen = twist_deg(&fit(&seen).motion);
+        assert!(from_seen > 7.0, "twist kept {from_seen}°");
+    }
 }

@@ -10,8 +10,12 @@
 //!   first child) gets about 40 markers on its middle part ([`cluster`]).
 //! - Within a topology segment each marker rides its triangle exactly.
 //! - On a rebuilt mesh the whole cluster is registered at once: its pose is
-//!   predicted from the last four, each marker (as the last segment saw it)
-//!   is snapped with its normal, and the pose is refitted to the snaps.
+//!   predicted from the last four, each marker's frame-0 layout is snapped
+//!   with its normal, and the pose is refitted to the snaps. Frame 0's shape,
+//!   not the last segment's, so that an error about the limb's axis is
+//!   pulled back by the segment's own shape instead of carried on (a mesh
+//!   rebuilt every frame, where nothing rides the surface, registers the
+//!   shape the last frame saw).
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from

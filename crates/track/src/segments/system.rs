@@ -26,6 +26,23 @@ pub struct Marker {
     pub normal0: Vec3,
     /// Its position on the current frame.
     pub current: Vec3,
+    /// Sum of its positions pulled back to frame 0 by the segment's pose over
+    /// the current topology segment: its own shape, noise averaged out.
+    local_sum: Vec3,
+    local_count: u32,
+}
+
+impl Marker {
+    /// Its position in frame 0's space as the current topology segment saw
+    /// it, or its layout before any frame did.
+    #[must_use]
+    pub fn local(&self) -> Vec3 {
+        if self.local_count == 0 {
+            self.layout0
+        } else {
+            self.local_sum / self.local_count as f32
+        }
+    }
 }
 
 /// A body segment's cluster: the markers on the bone from a joint to its first child.
@@ -99,6 +116,8 @@ pub struct SegmentClusters {
     pub settings: ClusterSettings,
     body_size: f32,
     topology: Option<TopologyKey>,
+    /// Frames of the current topology segment so far.
+    segment_frames: usize,
 }
 
 /// Registration rounds of a cluster onto a rebuilt mesh.
@@ -243,6 +262,8 @@ fn build_clusters(
                         layout0: p,
                         normal0: normals[*v as usize],
                         current: p,
+                        local_sum: Vec3::ZERO,
+                        local_count: 0,
                     })
                 })
                 .collect();
@@ -268,13 +289,31 @@ fn build_clusters(
 /// cannot pin). The layout is frame 0's, not the shape the last segment
 /// saw: registering that shape would carry any turn of the pose about the
 /// limb's axis on to every later rebuild, where frame 0's shape (a forearm's
-/// flat cross-section, a calf) pulls it back. A foot that strikes the floor stops at once and
+/// flat cross-section, a calf) pulls it back. Only when `from_last` (the
+/// last segment was a single frame: a mesh rebuilt every frame) does each
+/// marker start from where the last frame saw it: nothing rides the surface
+/// then, and frame 0's shape is the whole deformation since frame 0 away
+/// (on the every-frame takes it did worse on the whole). A foot that strikes the floor stops at once and
 /// the prediction overshoots: when the registration from the prediction
 /// loses a fifth of the markers, the last pose is tried as a start too, and
 /// wins if it keeps a quarter more.
-fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
+fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_last: bool) {
+    // A marker that was an outlier of the last fit starts again from its layout.
+    let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {
+        fit.is_some_and(|f| last.apply(m.layout0).distance(m.current) > 3.0 * f.scale)
+    };
     let last = cluster.history.first().copied().unwrap_or_default();
-    let starts: Vec<Vec3> = cluster.markers.iter().map(|m| m.layout0).collect();
+    let starts: Vec<Vec3> = cluster
+        .markers
+        .iter()
+        .map(|m| {
+            if !from_last || m.location.is_none() || outlier(m, cluster.fit, &last) {
+                m.layout0
+            } else {
+                m.local()
+            }
+        })
+        .collect();
     let predicted = predict_pose(&cluster.history, cluster.centroid0);
     let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
     // The prediction is trusted unless its registration lost markers that
@@ -292,6 +331,8 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32) {
         if let Some(h) = hit {
             marker.current = h.point;
         }
+        marker.local_sum = Vec3::ZERO;
+        marker.local_count = 0;
     }
 }
 
@@ -349,6 +390,11 @@ fn refit(cluster: &mut Cluster, body_size: f32) -> Option<PoseFit> {
     let fit = fit?;
     cluster.history.insert(0, fit.motion);
     cluster.history.truncate(super::pose::PREDICTION_FRAMES);
+    let back = fit.motion.inverse();
+    for marker in cluster.markers.iter_mut().filter(|m| m.location.is_some()) {
+        marker.local_sum += back.apply(marker.current);
+        marker.local_count += 1;
+    }
     Some(fit)
 }
 
@@ -384,6 +430,7 @@ pub fn track_segments(
         state.clusters = build_clusters(mesh, &joints, &pairs, &cluster_settings, body_size);
         state.body_size = body_size;
         state.topology = Some(mesh.topology);
+        state.segment_frames = 1;
         for cluster in &mut state.clusters {
             refit(cluster, body_size);
             commands.entity(cluster.joint).insert(SegmentPose::IDENTITY);
@@ -393,6 +440,11 @@ pub fn track_segments(
     let body_size = state.body_size;
     let rebuilt = state.topology != Some(mesh.topology);
     state.topology = Some(mesh.topology);
+    // Rebuilt every frame, no frame rides the surface: from frame 0's
+    // layout the registration then meets the whole deformation since frame
+    // 0 at every frame, and the last frame's shape registers better.
+    let from_last = rebuilt && state.segment_frames == 1;
+    state.segment_frames = if rebuilt { 1 } else { state.segment_frames + 1 };
     if rebuilt {
         if let Some(mut index_state) = index_state {
             index_state.refresh(&mut index, mesh)?;
@@ -402,7 +454,7 @@ pub fn track_segments(
             index: &index.0,
         };
         for cluster in &mut state.clusters {
-            register(cluster, &surface, body_size);
+            register(cluster, &surface, body_size, from_last);
         }
     } else {
         for cluster in &mut state.clusters {
@@ -497,6 +549,8 @@ mod tests {
                 layout0: frame0.positions[v],
                 normal0: normals[v],
                 current: frame0.positions[v],
+                local_sum: Vec3::ZERO,
+                local_count: 0,
             })
             .collect();
         assert!(markers.len() >= 30);

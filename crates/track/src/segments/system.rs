@@ -293,10 +293,10 @@ fn build_clusters(
 /// last segment was a single frame: a mesh rebuilt every frame) does each
 /// marker start from where the last frame saw it: nothing rides the surface
 /// then, and frame 0's shape is the whole deformation since frame 0 away
-/// (on the every-frame takes it did worse on the whole). A foot that strikes the floor stops at once and
-/// the prediction overshoots: when the registration from the prediction
-/// loses a fifth of the markers, the last pose is tried as a start too, and
-/// wins if it keeps a quarter more.
+/// (on the every-frame takes it did worse on the whole). A foot that
+/// strikes the floor stops at once and the prediction overshoots: when the
+/// registration from the prediction loses a fifth of the markers, the last
+/// pose is tried as a start too, and wins if it keeps a quarter more.
 fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_last: bool) {
     // A marker that was an outlier of the last fit starts again from its layout.
     let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {

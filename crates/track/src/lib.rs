@@ -15,6 +15,8 @@ pub mod centre;
 pub mod geometry;
 pub mod paper;
 pub mod segments;
+#[cfg(test)]
+mod test_meshes;
 
 pub use anchored::{AnchoredSnapPlugin, anchored_snap};
 pub use centre::{OffsetCentroidPlugin, offset_centroid};

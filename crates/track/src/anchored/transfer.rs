@@ -316,41 +316,16 @@ pub fn transfer_point(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use voltrack_core::{MeshFrame, TopologyKey};
+    use voltrack_core::MeshFrame;
     use voltrack_spatial::TriangleBvh;
 
     /// An open tube along y of radius 5 cm with a bulge (a joint) at
     /// y = 16 cm, from y = −0.3 to 0.3, as `rings` × `sectors` quads.
     fn limb(rings: usize, sectors: usize, phase: f32, shift_y: f32) -> MeshFrame {
         let radius = |y: f32| 0.05 + 0.03 * (-((y - 0.16) / 0.025).powi(2)).exp();
-        let mut positions = Vec::new();
-        for r in 0..=rings {
-            let y = -0.3 + 0.6 * r as f32 / rings as f32;
-            for s in 0..sectors {
-                let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
-                positions.push(Vec3::new(
-                    radius(y) * phi.cos(),
-                    y + shift_y,
-                    radius(y) * phi.sin(),
-                ));
-            }
-        }
-        let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
-        let mut triangles = Vec::new();
-        for r in 0..rings {
-            for s in 0..sectors {
-                triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
-                triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
-            }
-        }
-        MeshFrame {
-            positions,
-            triangles,
-            topology: TopologyKey(rings as u64),
-            frame_index: 0,
-            time_s: 0.0,
-            origin: "limb".into(),
-        }
+        let at =
+            |y: f32, phi: f32| Vec3::new(radius(y) * phi.cos(), y + shift_y, radius(y) * phi.sin());
+        crate::test_meshes::tube(rings, sectors, phase, (-0.3, 0.3), at, "limb")
     }
 
     #[test]

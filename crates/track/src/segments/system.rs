@@ -500,36 +500,13 @@ pub fn track_segments(
 mod tests {
     use super::*;
     use glam::DQuat;
-    use voltrack_core::TopologyKey;
     use voltrack_spatial::TriangleBvh;
 
-    /// A closed-ish tube along y with a flat (elliptic) cross-section, 8 by
-    /// 5 cm across, from y = −0.2 to 0.2, as `rings` × `sectors` quads.
+    /// A tube along y with a flat (elliptic) cross-section, 8 by 5 cm
+    /// across, from y = −0.2 to 0.2, as `rings` × `sectors` quads.
     fn flat_limb(rings: usize, sectors: usize, phase: f32) -> MeshFrame {
-        let mut positions = Vec::new();
-        for r in 0..=rings {
-            let y = -0.2 + 0.4 * r as f32 / rings as f32;
-            for s in 0..sectors {
-                let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
-                positions.push(Vec3::new(0.04 * phi.cos(), y, 0.025 * phi.sin()));
-            }
-        }
-        let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
-        let mut triangles = Vec::new();
-        for r in 0..rings {
-            for s in 0..sectors {
-                triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
-                triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
-            }
-        }
-        MeshFrame {
-            positions,
-            triangles,
-            topology: TopologyKey(rings as u64),
-            frame_index: 0,
-            time_s: 0.0,
-            origin: "flat limb".into(),
-        }
+        let at = |y: f32, phi: f32| Vec3::new(0.04 * phi.cos(), y, 0.025 * phi.sin());
+        crate::test_meshes::tube(rings, sectors, phase, (-0.2, 0.2), at, "flat limb")
     }
 
     fn twist_deg(motion: &RigidMotion) -> f64 {
@@ -567,33 +544,52 @@ mod tests {
             translation: glam::DVec3::ZERO,
         };
         let body_size = 1.75;
-        let fit = |starts: &[Vec3]| {
-            let snaps = registration(turned, starts, &markers, &surface, body_size);
-            let (from, to): (Vec<Vec3>, Vec<Vec3>) = markers
-                .iter()
-                .zip(&snaps)
-                .filter_map(|(m, s)| Some((m.layout0, s.as_ref()?.point)))
-                .unzip();
-            fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS).unwrap()
-        };
-        let layout: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
-        let from_layout = twist_deg(&fit(&layout).motion);
-        // One registration takes back about half of it (each rebuild then
-        // takes half of the rest).
-        assert!(from_layout.abs() < 5.0, "twist left {from_layout}°");
-        // The shape the last segment saw (frame 0's surface under the turned
-        // pose, pulled back by it) fits the rebuilt limb as well as the turn
-        // does, so registering it keeps the turn: the drift the layout undoes.
-        let seen: Vec<Vec3> = layout
+        // The shape the last segment saw: frame 0's surface under the turned
+        // pose, pulled back by it, as each marker's running mean holds it.
+        let seen: Vec<Vec3> = markers
             .iter()
-            .map(|&p| {
+            .map(|m| {
                 let on = surface
-                    .snap_with_normal(turned.apply(p), Vec3::Y, -1.0, 0.05)
+                    .snap_with_normal(turned.apply(m.layout0), Vec3::Y, -1.0, 0.05)
                     .unwrap();
                 turned.inverse().apply(on.point)
             })
             .collect();
-        let from_seen = twist_deg(&fit(&seen).motion);
+        // One rebuild of a cluster whose last pose is `turned`, as the
+        // tracker registers it; the twist of the pose refitted after it.
+        let twist_after_rebuild = |from_last: bool| {
+            let mut cluster = Cluster {
+                joint: Entity::PLACEHOLDER,
+                child: Entity::PLACEHOLDER,
+                markers: markers
+                    .iter()
+                    .zip(&seen)
+                    .map(|(m, &p)| Marker {
+                        location: Some(SurfaceLocation {
+                            triangle: 0,
+                            barycentric: Vec3::X,
+                        }),
+                        local_sum: p,
+                        local_count: 1,
+                        ..*m
+                    })
+                    .collect(),
+                centroid0: Vec3::ZERO,
+                history: vec![turned],
+                fit: None,
+                record: PoseRecord::default(),
+            };
+            register(&mut cluster, &surface, body_size, from_last);
+            twist_deg(&refit(&mut cluster, body_size).unwrap().motion)
+        };
+        let from_layout = twist_after_rebuild(false);
+        // One registration takes back about half of it (each rebuild then
+        // takes half of the rest).
+        assert!(from_layout.abs() < 5.0, "twist left {from_layout}°");
+        // The seen shape fits the rebuilt limb as well as the turn does, so
+        // registering it (what a mesh rebuilt every frame does) keeps the
+        // turn: the drift the layout undoes.
+        let from_seen = twist_after_rebuild(true);
         assert!(from_seen > 7.0, "twist kept {from_seen}°");
     }
 }

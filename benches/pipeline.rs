@@ -2,7 +2,9 @@
 //! 65,000-triangle OBJ sequence from the demo generator (rebuilt every 5
 //! frames), side by side with decoding alone and with tracking alone; and
 //! the same frames as one Alembic archive (connectivity stored once per
-//! rebuild, as Alembic does), decoded alone and tracked.
+//! rebuild, as Alembic does), decoded alone and tracked, with and without
+//! the stages' preps (each rebuild's index and adjacency built on the
+//! decoding thread).
 //!
 //! ```text
 //! cargo bench --bench pipeline
@@ -18,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use voltrack::core::{StageTimings, TrackSystems};
+use voltrack::core::{FramePreps, StageTimings, TrackSystems};
 use voltrack::io::demo::DemoLimb;
 use voltrack::io::{AlembicSource, DecodeStats, FrameSource, MemorySource, ObjSequence, write_obj};
 use voltrack::prelude::*;
@@ -87,10 +89,28 @@ fn track(source: impl FrameSource + 'static, demo: &DemoLimb) -> Tracker {
 }
 
 fn track_with(source: impl FrameSource + 'static, demo: &DemoLimb, method: Method) -> Tracker {
+    track_prepared(source, demo, method, true)
+}
+
+/// Tracks with the stages' preps (indices and adjacencies of rebuilt meshes
+/// built on the decoding thread), or with the stages doing that work themselves.
+fn track_prepared(
+    source: impl FrameSource + 'static,
+    demo: &DemoLimb,
+    method: Method,
+    preps: bool,
+) -> Tracker {
     let mut tracker = TrackerBuilder::new(source, demo.calibration())
         .method(method)
         .build()
         .unwrap();
+    if !preps {
+        tracker
+            .pipeline_mut()
+            .world_mut()
+            .resource_mut::<FramePreps>()
+            .take();
+    }
     let run = tracker.run().unwrap();
     assert_eq!(run.frame_count(), demo.frames);
     tracker
@@ -169,6 +189,18 @@ fn bench_pipeline(c: &mut Criterion) {
     });
     group.bench_function("track_alembic", |b| {
         b.iter(|| track(AlembicSource::open(&abc, None).unwrap(), &demo))
+    });
+    // The same, with the rebuilds' indices and adjacencies built by the
+    // stages on the pipeline's thread: what the preps save.
+    group.bench_function("track_alembic_without_preps", |b| {
+        b.iter(|| {
+            track_prepared(
+                AlembicSource::open(&abc, None).unwrap(),
+                &demo,
+                Method::default(),
+                false,
+            )
+        })
     });
     group.bench_function("track_alembic_paper", |b| {
         b.iter(|| {

@@ -3,6 +3,7 @@
 //! at a contact, and a point put back when its surface rides off.
 
 use glam::{Quat, Vec3};
+use voltrack::core::FramePreps;
 use voltrack::io::{AnchorSpec, Calibration, JointCalibration, MemorySource};
 use voltrack::prelude::*;
 use voltrack::spatial::TriangleBvh;
@@ -110,16 +111,17 @@ fn a_deformation_without_rebuilds_carries_points_exactly() {
     }
 }
 
-#[test]
-fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
-    // Rebuilt every 3 frames with another tessellation; moving and turning.
-    let motion = |i: usize| {
-        let t = i as f32;
-        (
-            Quat::from_rotation_y(0.035 * t) * Quat::from_rotation_x(0.01 * t),
-            Vec3::new(0.012 * t, 0.004 * t, -0.006 * t),
-        )
-    };
+/// Rebuilt every 3 frames with another tessellation; moving and turning.
+fn rigid_motion(i: usize) -> (Quat, Vec3) {
+    let t = i as f32;
+    (
+        Quat::from_rotation_y(0.035 * t) * Quat::from_rotation_x(0.01 * t),
+        Vec3::new(0.012 * t, 0.004 * t, -0.006 * t),
+    )
+}
+
+/// 36 frames of the body under [`rigid_motion`], rebuilt every 3 frames.
+fn rigidly_moving_rebuilt_body() -> Vec<MeshFrame> {
     let tessellations = [
         (60, 80, 0.0),
         (57, 86, 0.011),
@@ -131,10 +133,17 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
         let segment = i / 3;
         let (rings, sectors, phase) = tessellations[segment % tessellations.len()];
         let (rest, triangles) = body(rings, sectors, phase);
-        let (rotation, shift) = motion(i);
+        let (rotation, shift) = rigid_motion(i);
         let moved = rest.iter().map(|&p| rotation * p + shift).collect();
         frames.push(frame(moved, triangles, i, segment as u64));
     }
+    frames
+}
+
+#[test]
+fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
+    let motion = rigid_motion;
+    let frames = rigidly_moving_rebuilt_body();
     let (rest0, _) = body(60, 80, 0.0);
     let (a0, b0) = (rest0[1500], rest0[3100]);
     let run = track(
@@ -153,6 +162,35 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
     // by about a millimetre, and the points must stay within a few of that
     // over 11 rebuilds (the published method is centimetres off here).
     assert!(worst < 0.003, "worst point error {worst} m");
+}
+
+#[test]
+fn work_done_as_frames_are_decoded_changes_nothing_in_the_results() {
+    // The index and the vertex adjacency of each rebuild are built by the
+    // stages' preps: on the decoding thread, on the pipeline's thread, or
+    // (preps removed) by the stages themselves. All three must agree to the bit.
+    let run = |prefetch: bool, keep_preps: bool| {
+        let mut tracker = TrackerBuilder::new(
+            MemorySource::new(rigidly_moving_rebuilt_body(), 30.0),
+            calibration(AnchorSpec::Vertex(1500), AnchorSpec::Vertex(3100)),
+        )
+        .method(Method::Anchored)
+        .prefetch(prefetch)
+        .build()
+        .unwrap();
+        let mut preps = tracker
+            .pipeline_mut()
+            .world_mut()
+            .resource_mut::<FramePreps>();
+        assert_eq!(preps.len(), 2, "the index and adjacency preps");
+        if !keep_preps {
+            preps.take();
+        }
+        tracker.run().unwrap()
+    };
+    let background = run(true, true);
+    assert_eq!(background, run(false, true));
+    assert_eq!(background, run(true, false));
 }
 
 #[test]

@@ -10,7 +10,8 @@
 //! This crate holds only the contract between stages: the components
 //! ([`MeshFrame`], [`PointPair`], [`JointLocator`], [`Keyframes`], ...), the
 //! resources ([`SequenceClock`], [`TrackSettings`]), the messages
-//! ([`TopologyChanged`]), the stage sets and the [`TrackPlugin`] glue. The
+//! ([`TopologyChanged`]), the stage sets, the [`TrackPlugin`] glue and the
+//! hook for work done as frames are decoded ([`FramePrep`]). The
 //! stages themselves live in their own crates and depend on this one only, so
 //! any of them can be replaced by a plugin of your own.
 //!
@@ -37,6 +38,7 @@
 pub mod mesh;
 pub mod messages;
 pub mod pipeline;
+pub mod prepare;
 pub mod resources;
 pub mod stages;
 pub mod timings;
@@ -45,6 +47,7 @@ pub mod tracking;
 pub use mesh::{Mesh, MeshFrame, SurfaceLocation, TopologyKey};
 pub use messages::TopologyChanged;
 pub use pipeline::{FrameLabel, Pipeline, PipelineError, Reporter, Step, TrackFrame, TrackPlugin};
+pub use prepare::{FramePrep, FramePreps, PreparedFrame, run_preps};
 pub use resources::{SequenceClock, TrackSettings};
 pub use stages::TrackSystems;
 pub use timings::StageTimings;

@@ -161,6 +161,7 @@ impl Pipeline {
         let mut world = World::new();
         world.init_resource::<SequenceClock>();
         world.init_resource::<TrackSettings>();
+        world.init_resource::<crate::prepare::FramePreps>();
         world.insert_resource(FallbackErrorHandler(record_error));
         MessageRegistry::register_message::<TopologyChanged>(&mut world);
 

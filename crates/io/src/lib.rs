@@ -43,4 +43,4 @@ pub use formats::open::{OpenOptions, SequenceFormat, detect_format, open_sequenc
 pub use formats::ply::{PlyEncoding, PlySequence, read_ply, write_ply};
 pub use sequence::{DecodeTime, Prefetch};
 pub use source::{FrameSource, MemorySource, TopologyTracker, validate_frame};
-pub use stage::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};
+pub use stage::{DecodeStats, FrameFeed, LoadPlugin, PREFETCH_FRAMES, load_next_frame};

@@ -14,8 +14,9 @@ pub use brute_force::BruteForceIndex;
 pub use bvh::{BvhPreset, TriangleBvh};
 pub use error::SpatialError;
 pub use plugin::{
-    BvhIndexPlugin, ClosestPointSnapPlugin, IndexRefit, IndexState, SnapError, Snapped,
-    SurfaceIndex, rebuild_or_refit_index, resolve_anchor, snap_to_closest_point,
+    BvhIndexPlugin, ClosestPointSnapPlugin, IndexRecycler, IndexRefit, IndexState, PrepareIndex,
+    PreparedIndex, SnapError, Snapped, SurfaceIndex, rebuild_or_refit_index, resolve_anchor,
+    snap_to_closest_point,
 };
 pub use query::{SurfaceHit, SurfaceQuery};
 pub use ray::{RayHit, intersect_ray_triangle};

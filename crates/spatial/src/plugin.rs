@@ -1,9 +1,13 @@
 //! The RebuildIndex and Snap stages on the BVH.
 
+use std::any::Any;
+
 use bevy_ecs::prelude::*;
+use crossbeam_channel::{Receiver, Sender, bounded};
 use voltrack_core::{
-    Anchor, JointLocator, Mesh, MeshFrame, PairCalibration, PairOf, PairSide, Pipeline, PointPair,
-    SequenceClock, SurfaceLocation, TopologyChanged, TrackPlugin, TrackSettings, TrackSystems,
+    Anchor, FramePrep, FramePreps, JointLocator, Mesh, MeshFrame, PairCalibration, PairOf,
+    PairSide, Pipeline, PointPair, PreparedFrame, SequenceClock, SurfaceLocation, TopologyChanged,
+    TopologyKey, TrackPlugin, TrackSettings, TrackSystems,
 };
 
 use crate::{BvhPreset, SurfaceQuery, TriangleBvh};
@@ -84,10 +88,88 @@ pub enum SnapError {
     NoIndex,
 }
 
-/// Builds the index on a new topology and refits it when only the vertices moved.
+/// The preset the RebuildIndex stage builds with. A tracker makes a few
+/// dozen queries a frame, so build time matters more than query time: the
+/// fastest build wins (see the spatial crate's benchmarks).
+const STAGE_PRESET: BvhPreset = BvhPreset::FastestBuild;
+
+/// The index of a frame with new connectivity, built where it was decoded
+/// by [`PrepareIndex`].
+pub struct PreparedIndex {
+    /// The frame it was built for.
+    pub frame: usize,
+    /// That frame's connectivity.
+    pub topology: TopologyKey,
+    /// The index.
+    pub bvh: TriangleBvh,
+}
+
+/// The [`FramePrep`] of [`BvhIndexPlugin`]: builds the index of each new
+/// connectivity as soon as its first frame is decoded, into the buffers of
+/// an index the stage has handed back, so the pipeline finds it built. The
+/// same preset and input give the same tree wherever it is built.
+pub struct PrepareIndex {
+    last: Option<TopologyKey>,
+    spare: Receiver<TriangleBvh>,
+}
+
+impl FramePrep for PrepareIndex {
+    fn prepare(&mut self, frame: &MeshFrame) -> Option<Box<dyn Any + Send + Sync>> {
+        if self.last == Some(frame.topology) {
+            return None;
+        }
+        self.last = Some(frame.topology);
+        // A bad mesh is left to the stage, whose error names the frame.
+        let bvh = match self.spare.try_recv() {
+            Ok(mut bvh) => bvh
+                .rebuild(&frame.positions, &frame.triangles)
+                .ok()
+                .map(|()| bvh),
+            Err(_) => {
+                TriangleBvh::build_with_preset(&frame.positions, &frame.triangles, STAGE_PRESET)
+                    .ok()
+            }
+        }?;
+        Some(Box::new(PreparedIndex {
+            frame: frame.frame_index,
+            topology: frame.topology,
+            bvh,
+        }))
+    }
+}
+
+/// Where the RebuildIndex stage hands replaced indices back to [`PrepareIndex`].
+#[derive(Resource, Debug, Clone)]
+pub struct IndexRecycler(Sender<TriangleBvh>);
+
+impl IndexRecycler {
+    /// A recycler and the prep that reuses what it is given.
+    #[must_use]
+    pub fn new() -> (Self, PrepareIndex) {
+        // Two spares cover an index in use and one being built.
+        let (tx, rx) = bounded(2);
+        (
+            Self(tx),
+            PrepareIndex {
+                last: None,
+                spare: rx,
+            },
+        )
+    }
+}
+
+/// The index prepared for `frame`, if the frame brought one.
+fn prepared_for(prepared: Option<Mut<PreparedFrame>>, frame: &MeshFrame) -> Option<TriangleBvh> {
+    let index = prepared?.take::<PreparedIndex>()?;
+    (index.frame == frame.frame_index && index.topology == frame.topology).then_some(index.bvh)
+}
+
+/// Builds the index on a new topology (or takes the one [`PrepareIndex`]
+/// built) and refits it when only the vertices moved.
 pub fn rebuild_or_refit_index(
     mut commands: Commands,
     refit: Option<Res<IndexRefit>>,
+    recycler: Option<Res<IndexRecycler>>,
     mut topology_changed: MessageReader<TopologyChanged>,
     mut meshes: Query<
         (
@@ -95,13 +177,14 @@ pub fn rebuild_or_refit_index(
             Ref<MeshFrame>,
             Option<&mut SurfaceIndex>,
             Option<&mut IndexState>,
+            Option<&mut PreparedFrame>,
         ),
         With<Mesh>,
     >,
 ) -> Result {
     let on_demand = refit.is_some_and(|r| *r == IndexRefit::OnDemand);
     let changed: Vec<Entity> = topology_changed.read().map(|m| m.mesh).collect();
-    for (entity, frame, index, state) in &mut meshes {
+    for (entity, frame, index, state, prepared) in &mut meshes {
         match index {
             Some(mut index) if !changed.contains(&entity) => {
                 if frame.is_changed() {
@@ -112,20 +195,29 @@ pub fn rebuild_or_refit_index(
                 }
             }
             Some(mut index) => {
-                index.0.rebuild(&frame.positions, &frame.triangles)?;
+                match prepared_for(prepared, &frame) {
+                    Some(bvh) => {
+                        let old = std::mem::replace(&mut index.0, bvh);
+                        if let Some(recycler) = &recycler {
+                            // Full: the prep builds afresh instead.
+                            let _ = recycler.0.try_send(old);
+                        }
+                    }
+                    None => index.0.rebuild(&frame.positions, &frame.triangles)?,
+                }
                 if let Some(mut state) = state {
                     state.stale = false;
                 }
             }
             None => {
-                // A tracker makes a few dozen queries a frame, so build time
-                // matters more than query time: the fastest build wins
-                // (see the spatial crate's benchmarks).
-                let bvh = TriangleBvh::build_with_preset(
-                    &frame.positions,
-                    &frame.triangles,
-                    BvhPreset::FastestBuild,
-                )?;
+                let bvh = match prepared_for(prepared, &frame) {
+                    Some(bvh) => bvh,
+                    None => TriangleBvh::build_with_preset(
+                        &frame.positions,
+                        &frame.triangles,
+                        STAGE_PRESET,
+                    )?,
+                };
                 commands
                     .entity(entity)
                     .insert((SurfaceIndex(bvh), IndexState::default()));
@@ -277,12 +369,17 @@ pub fn snap_to_closest_point(
     Ok(())
 }
 
-/// The RebuildIndex stage: [`rebuild_or_refit_index`].
+/// The RebuildIndex stage: [`rebuild_or_refit_index`], with the index of
+/// each new connectivity built where frames are decoded ([`PrepareIndex`]).
 #[derive(Debug, Default, Clone, Copy)]
 pub struct BvhIndexPlugin;
 
 impl TrackPlugin for BvhIndexPlugin {
     fn build(&self, pipeline: &mut Pipeline) {
+        let (recycler, prep) = IndexRecycler::new();
+        let world = pipeline.world_mut();
+        world.insert_resource(recycler);
+        world.resource_mut::<FramePreps>().add(prep);
         pipeline.add_systems(rebuild_or_refit_index.in_set(TrackSystems::RebuildIndex));
     }
 }
@@ -294,5 +391,122 @@ pub struct ClosestPointSnapPlugin;
 impl TrackPlugin for ClosestPointSnapPlugin {
     fn build(&self, pipeline: &mut Pipeline) {
         pipeline.add_systems(snap_to_closest_point.in_set(TrackSystems::Snap));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use bevy_ecs::system::RunSystemOnce;
+    use glam::Vec3;
+
+    use super::*;
+
+    fn frame(z: f32, index: usize, topology: u64) -> MeshFrame {
+        MeshFrame {
+            positions: vec![
+                Vec3::new(-1.0, -1.0, z),
+                Vec3::new(1.0, -1.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ],
+            triangles: vec![[0, 1, 2]],
+            topology: TopologyKey(topology),
+            frame_index: index,
+            time_s: index as f64,
+            origin: format!("frame {index}"),
+        }
+    }
+
+    /// An index built for `(index, topology)` on a triangle at height `z`.
+    fn prepared(z: f32, index: usize, topology: u64) -> PreparedFrame {
+        let f = frame(z, index, topology);
+        let bvh = TriangleBvh::build_with_preset(&f.positions, &f.triangles, STAGE_PRESET).unwrap();
+        PreparedFrame(vec![Box::new(PreparedIndex {
+            frame: index,
+            topology: TopologyKey(topology),
+            bvh,
+        })])
+    }
+
+    /// Runs the stage on `mesh` as the Load stage would put it, returning the
+    /// height the index puts the surface at.
+    fn run_stage(pipeline: &mut Pipeline, mesh: Entity, f: MeshFrame, prep: PreparedFrame) -> f32 {
+        let world = pipeline.world_mut();
+        let topology = f.topology;
+        let frame = f.frame_index;
+        world.entity_mut(mesh).insert((f, prep));
+        world.write_message(TopologyChanged {
+            mesh,
+            frame,
+            topology,
+        });
+        let stage: Result = world.run_system_once(rebuild_or_refit_index).unwrap();
+        stage.unwrap();
+        world
+            .get::<SurfaceIndex>(mesh)
+            .unwrap()
+            .0
+            .project_point(Vec3::ZERO)
+            .unwrap()
+            .point
+            .z
+    }
+
+    #[test]
+    fn the_stage_adopts_an_index_prepared_for_its_frame_and_ignores_others() {
+        let mut pipeline = Pipeline::new();
+        BvhIndexPlugin.build(&mut pipeline);
+        let mesh = pipeline.world_mut().spawn(Mesh).id();
+        // Prepared indices of a triangle lifted to z = 5 or 9: where the
+        // index answers from shows which one the stage kept.
+        assert_eq!(
+            run_stage(&mut pipeline, mesh, frame(0.0, 0, 1), prepared(5.0, 0, 1)),
+            5.0
+        );
+        assert_eq!(
+            run_stage(&mut pipeline, mesh, frame(0.0, 1, 2), prepared(9.0, 1, 2)),
+            9.0
+        );
+        // Built for another frame, or another connectivity: built anew.
+        assert_eq!(
+            run_stage(&mut pipeline, mesh, frame(0.0, 2, 3), prepared(5.0, 7, 3)),
+            0.0
+        );
+        assert_eq!(
+            run_stage(&mut pipeline, mesh, frame(0.0, 3, 4), prepared(5.0, 3, 9)),
+            0.0
+        );
+        // Nothing prepared: built anew.
+        assert_eq!(
+            run_stage(
+                &mut pipeline,
+                mesh,
+                frame(2.0, 4, 5),
+                PreparedFrame::default()
+            ),
+            2.0
+        );
+    }
+
+    #[test]
+    fn the_prep_builds_once_per_connectivity_and_reuses_what_the_stage_hands_back() {
+        let (recycler, mut prep) = IndexRecycler::new();
+        let built = |prep: &mut PrepareIndex, f: &MeshFrame| {
+            prep.prepare(f)
+                .map(|b| b.downcast::<PreparedIndex>().unwrap())
+        };
+        let first = built(&mut prep, &frame(0.0, 0, 1)).unwrap();
+        assert_eq!((first.frame, first.topology), (0, TopologyKey(1)));
+        assert!(
+            built(&mut prep, &frame(1.0, 1, 1)).is_none(),
+            "same connectivity"
+        );
+        recycler.0.try_send(first.bvh).unwrap();
+        let second = built(&mut prep, &frame(3.0, 2, 2)).unwrap();
+        assert!(prep.spare.is_empty(), "the spare was rebuilt");
+        assert_eq!(second.bvh.project_point(Vec3::ZERO).unwrap().point.z, 3.0);
+        // A mesh the index cannot take is left to the stage to report.
+        let mut bad = frame(0.0, 3, 3);
+        bad.positions[0].x = f32::NAN;
+        assert!(built(&mut prep, &bad).is_none());
     }
 }

@@ -6,7 +6,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, bounded};
-use voltrack_core::MeshFrame;
+use voltrack_core::{FramePrep, MeshFrame, PreparedFrame, run_preps};
 
 use crate::{FrameSource, IoError};
 
@@ -14,9 +14,13 @@ use crate::{FrameSource, IoError};
 /// `depth` frames ahead (a bounded channel gives back-pressure, so memory
 /// stays flat however long the sequence).
 ///
+/// Each frame can also be handed to [`FramePrep`]s on that thread
+/// ([`Prefetch::with_preps`]); [`Prefetch::next_prepared`] gives their results
+/// with the frame.
+///
 /// Dropping the `Prefetch` stops the thread after the frame it is decoding.
 pub struct Prefetch {
-    frames: Receiver<Result<MeshFrame, IoError>>,
+    frames: Receiver<Result<(MeshFrame, PreparedFrame), IoError>>,
     hint: Option<usize>,
     description: String,
     worker: Option<JoinHandle<()>>,
@@ -37,7 +41,17 @@ impl DecodeTime {
 
 impl Prefetch {
     /// Starts decoding `source` on a new thread.
-    pub fn new(mut source: impl FrameSource + 'static, depth: usize) -> Self {
+    pub fn new(source: impl FrameSource + 'static, depth: usize) -> Self {
+        Self::with_preps(source, depth, Vec::new())
+    }
+
+    /// Starts decoding `source` on a new thread, which also runs `preps` on
+    /// each frame (their time counts as decoding time).
+    pub fn with_preps(
+        mut source: impl FrameSource + 'static,
+        depth: usize,
+        mut preps: Vec<Box<dyn FramePrep>>,
+    ) -> Self {
         let (tx, frames) = bounded(depth.max(1));
         let hint = source.frame_count_hint();
         let description = source.describe();
@@ -51,6 +65,10 @@ impl Prefetch {
                     let Some(frame) = source.next_frame() else {
                         break;
                     };
+                    let frame = frame.map(|frame| {
+                        let prepared = run_preps(&mut preps, &frame);
+                        (frame, prepared)
+                    });
                     busy.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
                     let failed = frame.is_err();
                     // The receiver is gone: the pipeline stopped early.
@@ -74,10 +92,9 @@ impl Prefetch {
     pub fn decode_time(&self) -> DecodeTime {
         DecodeTime(Arc::clone(&self.decode_nanos))
     }
-}
 
-impl FrameSource for Prefetch {
-    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
+    /// The next frame with what the preps made of it.
+    pub fn next_prepared(&mut self) -> Option<Result<(MeshFrame, PreparedFrame), IoError>> {
         match self.frames.recv() {
             Ok(frame) => Some(frame),
             Err(_) => {
@@ -93,6 +110,13 @@ impl FrameSource for Prefetch {
             }
         }
     }
+}
+
+impl FrameSource for Prefetch {
+    fn next_frame(&mut self) -> Option<Result<MeshFrame, IoError>> {
+        self.next_prepared()
+            .map(|frame| frame.map(|(frame, _)| frame))
+    }
 
     fn frame_count_hint(&self) -> Option<usize> {
         self.hint
@@ -100,5 +124,56 @@ impl FrameSource for Prefetch {
 
     fn describe(&self) -> String {
         self.description.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::any::Any;
+
+    use voltrack_core::{FramePrep, MeshFrame, TopologyKey};
+
+    use super::*;
+    use crate::MemorySource;
+
+    /// Hands over the index of each frame and how many frames it saw before.
+    struct Counts(usize);
+    impl FramePrep for Counts {
+        fn prepare(&mut self, frame: &MeshFrame) -> Option<Box<dyn Any + Send + Sync>> {
+            self.0 += 1;
+            Some(Box::new((frame.frame_index, self.0)))
+        }
+    }
+
+    fn frames(n: usize) -> Vec<MeshFrame> {
+        (0..n)
+            .map(|i| MeshFrame {
+                positions: vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Y],
+                triangles: vec![[0, 1, 2]],
+                topology: TopologyKey(0),
+                frame_index: i,
+                time_s: i as f64,
+                origin: format!("frame {i}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn preps_run_in_order_and_their_results_come_with_their_frame() {
+        let mut prefetch = Prefetch::with_preps(
+            MemorySource::new(frames(7), 1.0),
+            2,
+            vec![Box::new(Counts(0))],
+        );
+        let mut seen = 0;
+        while let Some(next) = prefetch.next_prepared() {
+            let (frame, mut prepared) = next.unwrap();
+            assert_eq!(
+                prepared.take::<(usize, usize)>(),
+                Some((frame.frame_index, frame.frame_index + 1))
+            );
+            seen += 1;
+        }
+        assert_eq!(seen, 7);
     }
 }

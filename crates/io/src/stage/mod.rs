@@ -2,4 +2,4 @@
 
 mod load;
 
-pub use load::{DecodeStats, FrameFeed, LoadPlugin, load_next_frame};
+pub use load::{DecodeStats, FrameFeed, LoadPlugin, PREFETCH_FRAMES, load_next_frame};

@@ -2,11 +2,12 @@
 //! last frames' vertex positions (to predict the surface across a rebuild)
 //! and the connectivity (to gather a geodesic patch around a point).
 
+use std::any::Any;
 use std::collections::VecDeque;
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
-use voltrack_core::{MeshFrame, TopologyKey};
+use voltrack_core::{FramePrep, MeshFrame, TopologyKey};
 
 /// Frames of one topology kept for prediction and denoising.
 pub const HISTORY_FRAMES: usize = 4;
@@ -41,10 +42,16 @@ impl MeshHistory {
 
     /// Records `mesh` as the newest frame, forgetting older topologies.
     pub fn push(&mut self, mesh: &MeshFrame) {
+        self.push_prepared(mesh, None);
+    }
+
+    /// [`push`](Self::push), with `mesh`'s adjacency when it was built ahead
+    /// ([`PrepareAdjacency`]); used only if `mesh` starts a new topology.
+    pub fn push_prepared(&mut self, mesh: &MeshFrame, adjacency: Option<VertexAdjacency>) {
         if self.topology != Some(mesh.topology) || self.triangles.len() != mesh.triangles.len() {
             self.topology = Some(mesh.topology);
             self.triangles.clone_from(&mesh.triangles);
-            self.adjacency = None;
+            self.adjacency = adjacency.filter(|a| a.vertex_count() == mesh.positions.len());
             // Reuse the buffers: a rebuild every frame must not reallocate 4 frames.
             while self.frames.len() > 1 {
                 self.frames.pop_back();
@@ -75,6 +82,46 @@ impl MeshHistory {
         let triangles = &self.triangles;
         self.adjacency
             .get_or_insert_with(|| VertexAdjacency::new(vertices, triangles))
+    }
+}
+
+/// A topology's [`VertexAdjacency`], built where its first frame was decoded.
+#[derive(Debug)]
+pub struct PreparedAdjacency {
+    /// The frame it was built on.
+    pub frame: usize,
+    /// That frame's connectivity.
+    pub topology: TopologyKey,
+    /// The adjacency.
+    pub adjacency: VertexAdjacency,
+}
+
+impl PreparedAdjacency {
+    /// The adjacency, if it was built for `mesh`.
+    #[must_use]
+    pub fn for_frame(self, mesh: &MeshFrame) -> Option<VertexAdjacency> {
+        (self.frame == mesh.frame_index && self.topology == mesh.topology).then_some(self.adjacency)
+    }
+}
+
+/// The anchored snap's [`FramePrep`]: the adjacency of each new topology,
+/// which the next rebuild's transfers gather their patches over.
+#[derive(Debug, Default)]
+pub struct PrepareAdjacency {
+    last: Option<TopologyKey>,
+}
+
+impl FramePrep for PrepareAdjacency {
+    fn prepare(&mut self, frame: &MeshFrame) -> Option<Box<dyn Any + Send + Sync>> {
+        if self.last == Some(frame.topology) {
+            return None;
+        }
+        self.last = Some(frame.topology);
+        Some(Box::new(PreparedAdjacency {
+            frame: frame.frame_index,
+            topology: frame.topology,
+            adjacency: VertexAdjacency::new(frame.positions.len(), &frame.triangles),
+        }))
     }
 }
 
@@ -124,6 +171,12 @@ impl VertexAdjacency {
         }
     }
 
+    /// Number of vertices it was built for.
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
     /// The neighbours of `v` (with repeats: each shared triangle lists them).
     #[must_use]
     pub fn neighbours(&self, v: u32) -> &[u32] {
@@ -147,7 +200,8 @@ impl VertexAdjacency {
         limit: usize,
     ) -> Vec<u32> {
         let r2 = radius * radius;
-        let mut seen = std::collections::HashSet::new();
+        // A fast hash: the set is probed a dozen times per patch vertex.
+        let mut seen = rustc_hash::FxHashSet::default();
         let mut queue = std::collections::VecDeque::new();
         let mut out = Vec::new();
         for &s in seeds {

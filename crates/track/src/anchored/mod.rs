@@ -25,7 +25,9 @@ mod surface;
 mod transfer;
 
 pub use confidence::{ConfidenceScale, falloff, transfer_confidence};
-pub use history::{HISTORY_FRAMES, MeshHistory, VertexAdjacency};
+pub use history::{
+    HISTORY_FRAMES, MeshHistory, PrepareAdjacency, PreparedAdjacency, VertexAdjacency,
+};
 pub use hold::{PairShape, lost_side, skeleton_strain};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};

@@ -5,16 +5,16 @@ use std::collections::HashMap;
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 use voltrack_core::{
-    JointLocator, Mesh, MeshFrame, PairCalibration, PairOf, PairSide, ParentJoint, Pipeline,
-    PointPair, SequenceClock, SurfaceLocation, TrackPlugin, TrackSettings, TrackSystems,
-    TrackedPoint,
+    FramePreps, JointLocator, Mesh, MeshFrame, PairCalibration, PairOf, PairSide, ParentJoint,
+    Pipeline, PointPair, PreparedFrame, SequenceClock, SurfaceLocation, TrackPlugin, TrackSettings,
+    TrackSystems, TrackedPoint,
 };
 use voltrack_spatial::{
     IndexRefit, IndexState, SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor,
 };
 
 use super::confidence::{ConfidenceScale, transfer_confidence};
-use super::history::MeshHistory;
+use super::history::{MeshHistory, PrepareAdjacency, PreparedAdjacency};
 use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
 };
@@ -151,11 +151,19 @@ pub fn anchored_snap(
     mut body: ResMut<BodySize>,
     mut history: ResMut<MeshHistory>,
     mut state: ResMut<AnchorState>,
-    mut meshes: Query<(&MeshFrame, &mut SurfaceIndex, Option<&mut IndexState>), With<Mesh>>,
+    mut meshes: Query<
+        (
+            &MeshFrame,
+            &mut SurfaceIndex,
+            Option<&mut IndexState>,
+            Option<&mut PreparedFrame>,
+        ),
+        With<Mesh>,
+    >,
     mut pairs: PairQuery<'_, '_>,
     joints: Query<(&JointLocator, Option<&ParentJoint>)>,
 ) -> Result {
-    let (mesh, mut surface_index, index_state) =
+    let (mesh, mut surface_index, index_state, prepared) =
         meshes.single_mut().map_err(|_| SnapError::NoIndex)?;
     let t = clock.frames_loaded.saturating_sub(1);
     let same_topology = t > 0 && history.topology() == Some(mesh.topology);
@@ -322,7 +330,10 @@ pub fn anchored_snap(
             state.velocity.insert((entity, side), velocity);
         }
     }
-    history.push(mesh);
+    let adjacency = prepared
+        .and_then(|mut p| p.take::<PreparedAdjacency>())
+        .and_then(|p| p.for_frame(mesh));
+    history.push_prepared(mesh, adjacency);
     Ok(())
 }
 
@@ -475,7 +486,8 @@ fn run_parallel<J: Sync, R: Send>(jobs: &[J], f: impl Fn(&J) -> R + Sync) -> Vec
     })
 }
 
-/// The anchored Snap stage: [`anchored_snap`], with its resources.
+/// The anchored Snap stage: [`anchored_snap`], with its resources and the
+/// [`PrepareAdjacency`] prep.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct AnchoredSnapPlugin;
 
@@ -487,6 +499,9 @@ impl TrackPlugin for AnchoredSnapPlugin {
         world.init_resource::<AnchorState>();
         // Points ride their triangles within a segment: refit only when asked.
         world.insert_resource(IndexRefit::OnDemand);
+        world
+            .resource_mut::<FramePreps>()
+            .add(PrepareAdjacency::default());
         pipeline.add_systems(anchored_snap.in_set(TrackSystems::Snap));
     }
 }

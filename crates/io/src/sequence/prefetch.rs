@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, bounded};
+use crossbeam_channel::{Receiver, Sender, bounded};
 use voltrack_core::{FramePrep, MeshFrame, PreparedFrame, run_preps};
 
 use crate::{FrameSource, IoError};
@@ -14,29 +14,50 @@ use crate::{FrameSource, IoError};
 /// `depth` frames ahead (a bounded channel gives back-pressure, so memory
 /// stays flat however long the sequence).
 ///
-/// Each frame can also be handed to [`FramePrep`]s on that thread
-/// ([`Prefetch::with_preps`]); [`Prefetch::next_prepared`] gives their results
-/// with the frame.
+/// Each frame can also be handed to [`FramePrep`]s ([`Prefetch::with_preps`])
+/// on a thread of their own after the decoding one, so that a slow decoder
+/// (text formats) and the preps share the cores with the pipeline instead of
+/// queueing on one; [`Prefetch::next_prepared`] gives their results with the
+/// frame.
 ///
-/// Dropping the `Prefetch` stops the thread after the frame it is decoding.
+/// Dropping the `Prefetch` stops the threads after the frame each is on.
 pub struct Prefetch {
     frames: Receiver<Result<(MeshFrame, PreparedFrame), IoError>>,
     hint: Option<usize>,
     description: String,
-    worker: Option<JoinHandle<()>>,
+    workers: Vec<JoinHandle<()>>,
+    /// A thread could not be started: said on the first read.
+    spawn_error: Option<String>,
     decode_nanos: Arc<AtomicU64>,
 }
 
-/// Time a [`Prefetch`] thread spent decoding, shared with whoever watches it.
+/// Time a [`Prefetch`]'s threads spent decoding and preparing, shared with whoever watches it.
 #[derive(Debug, Clone, Default)]
 pub struct DecodeTime(Arc<AtomicU64>);
 
 impl DecodeTime {
-    /// Time spent decoding so far.
+    /// Time spent so far.
     #[must_use]
     pub fn get(&self) -> Duration {
         Duration::from_nanos(self.0.load(Ordering::Relaxed))
     }
+}
+
+/// Runs `work`, timing it, and sends what it gives on: `false` at the end
+/// of the frames, after a failure, or once the receiver is gone.
+fn timed<T, E>(
+    busy: &AtomicU64,
+    tx: &Sender<Result<T, E>>,
+    work: impl FnOnce() -> Option<Result<T, E>>,
+) -> bool {
+    let started = Instant::now();
+    let Some(item) = work() else {
+        return false;
+    };
+    busy.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    let failed = item.is_err();
+    // The receiver is gone: the pipeline stopped early.
+    tx.send(item).is_ok() && !failed
 }
 
 impl Prefetch {
@@ -45,49 +66,79 @@ impl Prefetch {
         Self::with_preps(source, depth, Vec::new())
     }
 
-    /// Starts decoding `source` on a new thread, which also runs `preps` on
-    /// each frame (their time counts as decoding time).
+    /// Starts decoding `source` on a new thread, and running `preps` on each
+    /// decoded frame on another when there are any (their time counts as
+    /// decoding time).
     pub fn with_preps(
         mut source: impl FrameSource + 'static,
         depth: usize,
         mut preps: Vec<Box<dyn FramePrep>>,
     ) -> Self {
-        let (tx, frames) = bounded(depth.max(1));
+        let depth = depth.max(1);
         let hint = source.frame_count_hint();
         let description = source.describe();
         let decode_nanos = Arc::new(AtomicU64::new(0));
+        let (tx, frames) = bounded(depth);
+        let mut workers = Vec::new();
+        let mut spawn_error = None;
+        let mut spawn =
+            |name: &str, work: Box<dyn FnOnce() + Send>| match std::thread::Builder::new()
+                .name(name.into())
+                .spawn(work)
+            {
+                Ok(handle) => workers.push(handle),
+                Err(e) => spawn_error = Some(format!("could not start the {name} thread: {e}")),
+            };
         let busy = Arc::clone(&decode_nanos);
-        let worker = std::thread::Builder::new()
-            .name("voltrack-decode".into())
-            .spawn(move || {
-                loop {
-                    let started = Instant::now();
-                    let Some(frame) = source.next_frame() else {
-                        break;
-                    };
-                    let frame = frame.map(|frame| {
-                        let prepared = run_preps(&mut preps, &frame);
-                        (frame, prepared)
-                    });
-                    busy.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
-                    let failed = frame.is_err();
-                    // The receiver is gone: the pipeline stopped early.
-                    if tx.send(frame).is_err() || failed {
-                        break;
+        if preps.is_empty() {
+            spawn(
+                "voltrack-decode",
+                Box::new(move || {
+                    while timed(&busy, &tx, || {
+                        let frame = source.next_frame()?;
+                        Some(frame.map(|f| (f, PreparedFrame::default())))
+                    }) {}
+                }),
+            );
+        } else {
+            let (decoded_tx, decoded) = bounded::<Result<MeshFrame, IoError>>(depth);
+            let prep_busy = Arc::clone(&decode_nanos);
+            spawn(
+                "voltrack-decode",
+                Box::new(
+                    move || {
+                        while timed(&busy, &decoded_tx, || source.next_frame()) {}
+                    },
+                ),
+            );
+            spawn(
+                "voltrack-prepare",
+                Box::new(move || {
+                    for frame in decoded {
+                        let keep_on = timed(&prep_busy, &tx, || {
+                            Some(frame.map(|frame| {
+                                let prepared = run_preps(&mut preps, &frame);
+                                (frame, prepared)
+                            }))
+                        });
+                        if !keep_on {
+                            break;
+                        }
                     }
-                }
-            })
-            .ok();
+                }),
+            );
+        }
         Self {
             frames,
             hint,
             description,
-            worker,
+            workers,
+            spawn_error,
             decode_nanos,
         }
     }
 
-    /// A handle on the time the background thread spends decoding.
+    /// A handle on the time the background threads spend decoding and preparing.
     #[must_use]
     pub fn decode_time(&self) -> DecodeTime {
         DecodeTime(Arc::clone(&self.decode_nanos))
@@ -98,15 +149,18 @@ impl Prefetch {
         match self.frames.recv() {
             Ok(frame) => Some(frame),
             Err(_) => {
-                if let Some(worker) = self.worker.take()
-                    && worker.join().is_err()
-                {
-                    return Some(Err(IoError::NoFrames {
-                        input: self.description.clone(),
-                        message: "the decoding thread stopped unexpectedly".into(),
-                    }));
-                }
-                None
+                let message = self.spawn_error.take().or_else(|| {
+                    // Join every thread, not just up to the first that panicked.
+                    let mut panicked = false;
+                    for worker in self.workers.drain(..) {
+                        panicked |= worker.join().is_err();
+                    }
+                    panicked.then(|| "the decoding thread stopped unexpectedly".into())
+                })?;
+                Some(Err(IoError::NoFrames {
+                    input: self.description.clone(),
+                    message,
+                }))
             }
         }
     }
@@ -175,5 +229,37 @@ mod tests {
             seen += 1;
         }
         assert_eq!(seen, 7);
+    }
+
+    /// Panics on the third frame.
+    struct Breaks;
+    impl FramePrep for Breaks {
+        fn prepare(&mut self, frame: &MeshFrame) -> Option<Box<dyn Any + Send + Sync>> {
+            assert!(frame.frame_index < 2, "a prep that breaks");
+            None
+        }
+    }
+
+    #[test]
+    fn a_prep_that_panics_ends_the_frames_with_an_error_not_silently() {
+        let mut prefetch =
+            Prefetch::with_preps(MemorySource::new(frames(5), 1.0), 2, vec![Box::new(Breaks)]);
+        assert!(prefetch.next_prepared().unwrap().is_ok());
+        assert!(prefetch.next_prepared().unwrap().is_ok());
+        let err = prefetch.next_prepared().unwrap().unwrap_err();
+        assert!(err.to_string().contains("stopped unexpectedly"), "{err}");
+        assert!(prefetch.next_prepared().is_none());
+    }
+
+    #[test]
+    fn a_decoding_error_passes_the_preps_and_ends_the_frames() {
+        let mut bad = frames(4);
+        bad[2].positions[0].x = f32::NAN;
+        let mut prefetch =
+            Prefetch::with_preps(MemorySource::new(bad, 1.0), 2, vec![Box::new(Counts(0))]);
+        assert!(prefetch.next_prepared().unwrap().is_ok());
+        assert!(prefetch.next_prepared().unwrap().is_ok());
+        assert!(prefetch.next_prepared().unwrap().is_err());
+        assert!(prefetch.next_prepared().is_none());
     }
 }

@@ -123,7 +123,7 @@ fn report_shares(dir: &Path, demo: &DemoLimb) {
     let decode = world.resource::<DecodeStats>().0.get();
     let total = stages.total().as_secs_f64();
     eprintln!(
-        "one run of {} frames: {:.2} s in the pipeline, {:.2} s decoding on the background thread",
+        "one run of {} frames: {:.2} s in the pipeline, {:.2} s decoding and preparing on the background threads",
         demo.frames,
         total,
         decode.as_secs_f64()

@@ -95,12 +95,13 @@ impl Feed {
     }
 }
 
-/// Frames the Load stage decodes ahead. Tracking costs little on most
-/// frames and much on a rebuilt one, whose index the decoding thread builds:
-/// four frames ahead, it builds the next rebuild's index while the cheap
-/// frames before it are tracked (with two it mostly waited for room, and
-/// tracking then waited for the index). Memory stays bounded: four frames
-/// of 65,000 triangles are about 5 MB.
+/// Frames the Load stage decodes ahead (and as many prepared ahead of the
+/// pipeline, see [`Prefetch::with_preps`]). Tracking costs little on most
+/// frames and much on a rebuilt one, whose index the preps build: four
+/// frames ahead, the next rebuild's index is built while the cheap frames
+/// before it are tracked (with two, the background threads mostly waited
+/// for room, and tracking then waited for the index). Memory stays bounded:
+/// the eight frames in flight, at 65,000 triangles, are about 10 MB.
 pub const PREFETCH_FRAMES: usize = 4;
 
 /// Time the Load stage's background thread spent decoding frames and

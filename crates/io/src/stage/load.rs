@@ -24,7 +24,7 @@ enum Feed {
         source: Box<dyn FrameSource>,
         ahead: Option<usize>,
     },
-    /// Decoding and preparing on a background thread.
+    /// Decoding and preparing on background threads.
     Background(Prefetch),
     /// Decoding and preparing on the pipeline's thread.
     Inline {
@@ -55,7 +55,7 @@ impl Feed {
         }
     }
 
-    /// Starts the source with `preps`; returns the background thread's decode time.
+    /// Starts the source with `preps`; returns the background threads' busy time.
     fn start(&mut self, preps: Vec<Box<dyn FramePrep>>) -> Option<DecodeTime> {
         match std::mem::replace(self, Feed::Gone) {
             Feed::Waiting {
@@ -104,7 +104,7 @@ impl Feed {
 /// the eight frames in flight, at 65,000 triangles, are about 10 MB.
 pub const PREFETCH_FRAMES: usize = 4;
 
-/// Time the Load stage's background thread spent decoding frames and
+/// Time the Load stage's background threads spent decoding frames and
 /// running the preps (zero without prefetching).
 #[derive(Resource, Debug, Clone, Default)]
 pub struct DecodeStats(pub DecodeTime);
@@ -116,7 +116,7 @@ pub struct LoadPlugin {
 
 impl LoadPlugin {
     /// Loads from `source`, decoding [`PREFETCH_FRAMES`] frames ahead on a
-    /// background thread, which also runs the stages' [`FramePrep`]s.
+    /// background thread; the stages' [`FramePrep`]s run on a second one.
     pub fn new(source: impl FrameSource + 'static) -> Self {
         Self::with_feed(FrameFeed::waiting(Box::new(source), Some(PREFETCH_FRAMES)))
     }

@@ -255,6 +255,36 @@ mod tests {
     }
 
     #[test]
+    fn an_adjacency_prepared_for_the_frame_is_kept_and_any_other_is_not() {
+        let mut frame = MeshFrame {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            topology: TopologyKey(1),
+            ..MeshFrame::default()
+        };
+        let mut prep = PrepareAdjacency::default();
+        let prepared = |prep: &mut PrepareAdjacency, frame: &MeshFrame| {
+            prep.prepare(frame)
+                .map(|b| b.downcast::<PreparedAdjacency>().unwrap())
+        };
+        let first = prepared(&mut prep, &frame).unwrap();
+        assert!(prepared(&mut prep, &frame).is_none(), "one per topology");
+        let mut history = MeshHistory::default();
+        history.push_prepared(&frame, first.for_frame(&frame));
+        let kept = history.built_adjacency().expect("taken from the prep");
+        assert_eq!(kept.neighbours(3), &[0, 2]);
+        // Built for another frame, or for another vertex count: not used.
+        frame.frame_index = 1;
+        frame.topology = TopologyKey(2);
+        let stale = prepared(&mut prep, &frame).unwrap();
+        frame.frame_index = 2;
+        assert!(stale.for_frame(&frame).is_none());
+        frame.topology = TopologyKey(3);
+        history.push_prepared(&frame, Some(VertexAdjacency::new(9, &frame.triangles)));
+        assert!(history.built_adjacency().is_none());
+    }
+
+    #[test]
     fn history_keeps_the_newest_frames_of_one_topology() {
         let mut history = MeshHistory::default();
         let mut frame = MeshFrame {

@@ -3,8 +3,8 @@
 //! frames), side by side with decoding alone and with tracking alone; and
 //! the same frames as one Alembic archive (connectivity stored once per
 //! rebuild, as Alembic does), decoded alone and tracked, with and without
-//! the stages' preps (each rebuild's index and adjacency built on the
-//! decoding thread).
+//! the stages' preps (each rebuild's index and adjacency built ahead on a
+//! background thread).
 //!
 //! ```text
 //! cargo bench --bench pipeline
@@ -93,7 +93,7 @@ fn track_with(source: impl FrameSource + 'static, demo: &DemoLimb, method: Metho
 }
 
 /// Tracks with the stages' preps (indices and adjacencies of rebuilt meshes
-/// built on the decoding thread), or with the stages doing that work themselves.
+/// built ahead on a background thread), or with the stages doing that work themselves.
 fn track_prepared(
     source: impl FrameSource + 'static,
     demo: &DemoLimb,

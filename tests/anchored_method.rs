@@ -111,7 +111,7 @@ fn a_deformation_without_rebuilds_carries_points_exactly() {
     }
 }
 
-/// Rebuilt every 3 frames with another tessellation; moving and turning.
+/// The body's rotation and shift at frame `i`: moving and turning.
 fn rigid_motion(i: usize) -> (Quat, Vec3) {
     let t = i as f32;
     (
@@ -120,7 +120,8 @@ fn rigid_motion(i: usize) -> (Quat, Vec3) {
     )
 }
 
-/// 36 frames of the body under [`rigid_motion`], rebuilt every 3 frames.
+/// 36 frames of the body under [`rigid_motion`], rebuilt every 3 frames
+/// with another tessellation.
 fn rigidly_moving_rebuilt_body() -> Vec<MeshFrame> {
     let tessellations = [
         (60, 80, 0.0),
@@ -142,7 +143,6 @@ fn rigidly_moving_rebuilt_body() -> Vec<MeshFrame> {
 
 #[test]
 fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
-    let motion = rigid_motion;
     let frames = rigidly_moving_rebuilt_body();
     let (rest0, _) = body(60, 80, 0.0);
     let (a0, b0) = (rest0[1500], rest0[3100]);
@@ -152,7 +152,7 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
     );
     let mut worst = 0.0f32;
     for (i, keys) in run.joints[0].pairs[0].iter().enumerate() {
-        let (rotation, shift) = motion(i);
+        let (rotation, shift) = rigid_motion(i);
         for (k, p0) in [a0, b0].into_iter().enumerate() {
             let truth = rotation * p0 + shift;
             worst = worst.max(keys.positions[k].distance(truth));
@@ -167,7 +167,7 @@ fn a_rigidly_moving_body_keeps_its_points_across_rebuilds() {
 #[test]
 fn work_done_as_frames_are_decoded_changes_nothing_in_the_results() {
     // The index and the vertex adjacency of each rebuild are built by the
-    // stages' preps: on the decoding thread, on the pipeline's thread, or
+    // stages' preps: on a background thread, on the pipeline's thread, or
     // (preps removed) by the stages themselves. All three must agree to the bit.
     let run = |prefetch: bool, keep_preps: bool| {
         let mut tracker = TrackerBuilder::new(

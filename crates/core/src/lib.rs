@@ -47,7 +47,7 @@ pub mod tracking;
 pub use mesh::{Mesh, MeshFrame, SurfaceLocation, TopologyKey};
 pub use messages::TopologyChanged;
 pub use pipeline::{FrameLabel, Pipeline, PipelineError, Reporter, Step, TrackFrame, TrackPlugin};
-pub use prepare::{FramePrep, FramePreps, PreparedFrame, run_preps};
+pub use prepare::{ForFrame, FramePrep, FramePreps, PreparedFrame, run_preps};
 pub use resources::{SequenceClock, TrackSettings};
 pub use stages::TrackSystems;
 pub use timings::StageTimings;

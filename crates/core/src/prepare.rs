@@ -30,7 +30,7 @@ use std::sync::{Mutex, PoisonError};
 
 use bevy_ecs::prelude::*;
 
-use crate::MeshFrame;
+use crate::{MeshFrame, TopologyKey};
 
 /// Work done on each decoded frame before the pipeline sees it.
 ///
@@ -82,6 +82,35 @@ pub fn run_preps(preps: &mut [Box<dyn FramePrep>], frame: &MeshFrame) -> Prepare
     PreparedFrame(preps.iter_mut().filter_map(|p| p.prepare(frame)).collect())
 }
 
+/// A prep's result for one frame, tagged with the frame and its connectivity
+/// so that a stage uses it only on the frame it was made for.
+#[derive(Debug)]
+pub struct ForFrame<T> {
+    /// The frame it was made for.
+    pub frame: usize,
+    /// That frame's connectivity.
+    pub topology: TopologyKey,
+    /// The result.
+    pub value: T,
+}
+
+impl<T> ForFrame<T> {
+    /// `value`, made for `frame`.
+    pub fn new(frame: &MeshFrame, value: T) -> Self {
+        Self {
+            frame: frame.frame_index,
+            topology: frame.topology,
+            value,
+        }
+    }
+
+    /// The value, if it was made for `mesh`.
+    #[must_use]
+    pub fn for_frame(self, mesh: &MeshFrame) -> Option<T> {
+        (self.frame == mesh.frame_index && self.topology == mesh.topology).then_some(self.value)
+    }
+}
+
 /// What the preps handed over with the mesh entity's current frame.
 #[derive(Component, Default)]
 pub struct PreparedFrame(pub Vec<Box<dyn Any + Send + Sync>>);
@@ -91,6 +120,11 @@ impl PreparedFrame {
     pub fn take<T: Any>(&mut self) -> Option<T> {
         let at = self.0.iter().position(|item| item.is::<T>())?;
         self.0.swap_remove(at).downcast::<T>().ok().map(|b| *b)
+    }
+
+    /// Takes out the first [`ForFrame<T>`] and its value if it was made for `mesh`.
+    pub fn take_for<T: Any>(&mut self, mesh: &MeshFrame) -> Option<T> {
+        self.take::<ForFrame<T>>()?.for_frame(mesh)
     }
 }
 
@@ -130,5 +164,22 @@ mod tests {
         assert_eq!(prepared.take::<f32>(), None);
         assert_eq!(prepared.take::<usize>(), Some(3));
         assert_eq!(prepared.take::<usize>(), None);
+    }
+
+    #[test]
+    fn a_result_tagged_for_another_frame_is_not_handed_over() {
+        let frame = MeshFrame {
+            frame_index: 4,
+            topology: TopologyKey(2),
+            ..MeshFrame::default()
+        };
+        let other = MeshFrame {
+            frame_index: 5,
+            ..frame.clone()
+        };
+        let mut prepared = PreparedFrame(vec![Box::new(ForFrame::new(&frame, 7u8))]);
+        assert_eq!(prepared.take_for::<u8>(&other), None);
+        let mut prepared = PreparedFrame(vec![Box::new(ForFrame::new(&frame, 7u8))]);
+        assert_eq!(prepared.take_for::<u8>(&frame), Some(7));
     }
 }

@@ -5,9 +5,9 @@ use std::any::Any;
 use bevy_ecs::prelude::*;
 use crossbeam_channel::{Receiver, Sender, bounded};
 use voltrack_core::{
-    Anchor, FramePrep, FramePreps, JointLocator, Mesh, MeshFrame, PairCalibration, PairOf,
-    PairSide, Pipeline, PointPair, PreparedFrame, SequenceClock, SurfaceLocation, TopologyChanged,
-    TopologyKey, TrackPlugin, TrackSettings, TrackSystems,
+    Anchor, ForFrame, FramePrep, FramePreps, JointLocator, Mesh, MeshFrame, PairCalibration,
+    PairOf, PairSide, Pipeline, PointPair, PreparedFrame, SequenceClock, SurfaceLocation,
+    TopologyChanged, TopologyKey, TrackPlugin, TrackSettings, TrackSystems,
 };
 
 use crate::{BvhPreset, SurfaceQuery, TriangleBvh};
@@ -95,14 +95,7 @@ const STAGE_PRESET: BvhPreset = BvhPreset::FastestBuild;
 
 /// The index of a frame with new connectivity, built where it was decoded
 /// by [`PrepareIndex`].
-pub struct PreparedIndex {
-    /// The frame it was built for.
-    pub frame: usize,
-    /// That frame's connectivity.
-    pub topology: TopologyKey,
-    /// The index.
-    pub bvh: TriangleBvh,
-}
+pub type PreparedIndex = ForFrame<TriangleBvh>;
 
 /// The [`FramePrep`] of [`BvhIndexPlugin`]: builds the index of each new
 /// connectivity as soon as its first frame is decoded, into the buffers of
@@ -130,11 +123,7 @@ impl FramePrep for PrepareIndex {
                     .ok()
             }
         }?;
-        Some(Box::new(PreparedIndex {
-            frame: frame.frame_index,
-            topology: frame.topology,
-            bvh,
-        }))
+        Some(Box::new(PreparedIndex::new(frame, bvh)))
     }
 }
 
@@ -160,8 +149,7 @@ impl IndexRecycler {
 
 /// The index prepared for `frame`, if the frame brought one.
 fn prepared_for(prepared: Option<Mut<PreparedFrame>>, frame: &MeshFrame) -> Option<TriangleBvh> {
-    let index = prepared?.take::<PreparedIndex>()?;
-    (index.frame == frame.frame_index && index.topology == frame.topology).then_some(index.bvh)
+    prepared?.take_for::<TriangleBvh>(frame)
 }
 
 /// Builds the index on a new topology (or takes the one [`PrepareIndex`]
@@ -420,11 +408,7 @@ mod tests {
     fn prepared(z: f32, index: usize, topology: u64) -> PreparedFrame {
         let f = frame(z, index, topology);
         let bvh = TriangleBvh::build_with_preset(&f.positions, &f.triangles, STAGE_PRESET).unwrap();
-        PreparedFrame(vec![Box::new(PreparedIndex {
-            frame: index,
-            topology: TopologyKey(topology),
-            bvh,
-        })])
+        PreparedFrame(vec![Box::new(PreparedIndex::new(&f, bvh))])
     }
 
     /// Runs the stage on `mesh` as the Load stage would put it, returning the
@@ -500,10 +484,10 @@ mod tests {
             built(&mut prep, &frame(1.0, 1, 1)).is_none(),
             "same connectivity"
         );
-        recycler.0.try_send(first.bvh).unwrap();
+        recycler.0.try_send(first.value).unwrap();
         let second = built(&mut prep, &frame(3.0, 2, 2)).unwrap();
         assert!(prep.spare.is_empty(), "the spare was rebuilt");
-        assert_eq!(second.bvh.project_point(Vec3::ZERO).unwrap().point.z, 3.0);
+        assert_eq!(second.value.project_point(Vec3::ZERO).unwrap().point.z, 3.0);
         // A mesh the index cannot take is left to the stage to report.
         let mut bad = frame(0.0, 3, 3);
         bad.positions[0].x = f32::NAN;

@@ -151,11 +151,14 @@ impl Prefetch {
             Err(_) => {
                 let message = self.spawn_error.take().or_else(|| {
                     // Join every thread, not just up to the first that panicked.
-                    let mut panicked = false;
+                    let mut panicked = None;
                     for worker in self.workers.drain(..) {
-                        panicked |= worker.join().is_err();
+                        let name = worker.thread().name().unwrap_or("background").to_owned();
+                        if worker.join().is_err() {
+                            panicked.get_or_insert(name);
+                        }
                     }
-                    panicked.then(|| "the decoding thread stopped unexpectedly".into())
+                    panicked.map(|name| format!("the {name} thread stopped unexpectedly"))
                 })?;
                 Some(Err(IoError::NoFrames {
                     input: self.description.clone(),

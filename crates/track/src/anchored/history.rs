@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
-use voltrack_core::{FramePrep, MeshFrame, TopologyKey};
+use voltrack_core::{ForFrame, FramePrep, MeshFrame, TopologyKey};
 
 /// Frames of one topology kept for prediction and denoising.
 pub const HISTORY_FRAMES: usize = 4;
@@ -86,23 +86,7 @@ impl MeshHistory {
 }
 
 /// A topology's [`VertexAdjacency`], built where its first frame was decoded.
-#[derive(Debug)]
-pub struct PreparedAdjacency {
-    /// The frame it was built on.
-    pub frame: usize,
-    /// That frame's connectivity.
-    pub topology: TopologyKey,
-    /// The adjacency.
-    pub adjacency: VertexAdjacency,
-}
-
-impl PreparedAdjacency {
-    /// The adjacency, if it was built for `mesh`.
-    #[must_use]
-    pub fn for_frame(self, mesh: &MeshFrame) -> Option<VertexAdjacency> {
-        (self.frame == mesh.frame_index && self.topology == mesh.topology).then_some(self.adjacency)
-    }
-}
+pub type PreparedAdjacency = ForFrame<VertexAdjacency>;
 
 /// The anchored snap's [`FramePrep`]: the adjacency of each new topology,
 /// which the next rebuild's transfers gather their patches over.
@@ -117,11 +101,8 @@ impl FramePrep for PrepareAdjacency {
             return None;
         }
         self.last = Some(frame.topology);
-        Some(Box::new(PreparedAdjacency {
-            frame: frame.frame_index,
-            topology: frame.topology,
-            adjacency: VertexAdjacency::new(frame.positions.len(), &frame.triangles),
-        }))
+        let adjacency = VertexAdjacency::new(frame.positions.len(), &frame.triangles);
+        Some(Box::new(PreparedAdjacency::new(frame, adjacency)))
     }
 }
 

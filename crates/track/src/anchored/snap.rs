@@ -14,7 +14,7 @@ use voltrack_spatial::{
 };
 
 use super::confidence::{ConfidenceScale, transfer_confidence};
-use super::history::{MeshHistory, PrepareAdjacency, PreparedAdjacency};
+use super::history::{MeshHistory, PrepareAdjacency, VertexAdjacency};
 use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
 };
@@ -330,9 +330,7 @@ pub fn anchored_snap(
             state.velocity.insert((entity, side), velocity);
         }
     }
-    let adjacency = prepared
-        .and_then(|mut p| p.take::<PreparedAdjacency>())
-        .and_then(|p| p.for_frame(mesh));
+    let adjacency = prepared.and_then(|mut p| p.take_for::<VertexAdjacency>(mesh));
     history.push_prepared(mesh, adjacency);
     Ok(())
 }

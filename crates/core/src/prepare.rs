@@ -11,18 +11,24 @@
 //!
 //! ```
 //! use std::any::Any;
-//! use voltrack_core::{FramePrep, FramePreps, MeshFrame, Pipeline};
+//! use voltrack_core::{ForFrame, FramePrep, FramePreps, MeshFrame, Pipeline, PreparedFrame, run_preps};
 //!
 //! /// Counts each frame's triangles ahead of the pipeline.
 //! struct CountTriangles;
 //! impl FramePrep for CountTriangles {
 //!     fn prepare(&mut self, frame: &MeshFrame) -> Option<Box<dyn Any + Send + Sync>> {
-//!         Some(Box::new(frame.triangles.len()))
+//!         Some(Box::new(ForFrame::new(frame, frame.triangles.len())))
 //!     }
 //! }
 //!
 //! let mut pipeline = Pipeline::new();
 //! pipeline.world_mut().resource_mut::<FramePreps>().add(CountTriangles);
+//!
+//! // What the Load stage does with each frame, and how a stage takes the result.
+//! let frame = MeshFrame { triangles: vec![[0, 1, 2]], ..MeshFrame::default() };
+//! let mut preps = pipeline.world_mut().resource_mut::<FramePreps>().take();
+//! let mut prepared: PreparedFrame = run_preps(&mut preps, &frame);
+//! assert_eq!(prepared.take_for::<usize>(&frame), Some(1));
 //! ```
 
 use std::any::Any;

@@ -9,6 +9,10 @@
 //!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
 //!   gated by distance and normal, damped towards the prediction), carries
 //!   the point through, snaps it with its normal and re-anchors it.
+//! - [`transfer_with_reference`] then registers the patch the point had on
+//!   its reference frame ([`PatchReference`]) and takes it when it fits as
+//!   well, so a still or rigid part's error does not add up rebuild after
+//!   rebuild; when it no longer fits, the last mesh's patch becomes the reference.
 //! - Each pair is held to its shape ([`hold`]): a point whose pair's width
 //!   jumps, and which strains the skeleton and jolts more than its partner,
 //!   rode off with another body part; it is put back beside its partner
@@ -32,4 +36,7 @@ pub use hold::{PairShape, lost_side, skeleton_strain};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
-pub use transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};
+pub use transfer::{
+    OldSegment, PatchReference, TransferSettings, Transferred, carry_with, transfer_point,
+    transfer_with_reference,
+};

@@ -19,7 +19,9 @@ use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
 };
 use super::surface::Surface;
-use super::transfer::{OldSegment, TransferSettings, Transferred, carry_with, transfer_point};
+use super::transfer::{
+    OldSegment, PatchReference, TransferSettings, Transferred, carry_with, transfer_with_reference,
+};
 use crate::geometry::RigidMotion;
 
 /// The body's size: the largest extent of frame 0's bounding box, mesh
@@ -52,6 +54,8 @@ pub struct AnchorState {
     pub velocity: HashMap<(Entity, PairSide), Vec3>,
     /// Edge lengths of each point's anchor triangle when it was anchored.
     pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
+    /// Each point's reference patch (see [`PatchReference`]).
+    pub references: HashMap<(Entity, PairSide), PatchReference>,
 }
 
 /// How far an anchor triangle may stretch (an edge's length over its
@@ -132,6 +136,7 @@ struct Job {
     location: Option<SurfaceLocation>,
     current: Vec3,
     last_motion: Option<RigidMotion>,
+    reference: Option<PatchReference>,
 }
 
 fn set(point: &mut TrackedPoint, position: Vec3, location: Option<SurfaceLocation>, t: usize) {
@@ -198,6 +203,7 @@ pub fn anchored_snap(
                     );
                 }
                 set(point, snapped.point, snapped.location, t);
+                state.references.remove(&(entity, side));
                 point.snap_distance = snapped.distance;
                 point.confidence = 1.0;
                 point.flagged = false;
@@ -223,6 +229,7 @@ pub fn anchored_snap(
                     location: point.location,
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),
+                    reference: state.references.get(&(entity, side)).cloned(),
                 }),
             }
         }
@@ -247,7 +254,7 @@ pub fn anchored_snap(
     let surface = Surface { mesh, index };
     if !jobs.is_empty() {
         history.adjacency();
-        let results: Vec<Option<Transferred>> = {
+        let results: Vec<Option<(Transferred, PatchReference)>> = {
             let history = &*history;
             let frames: Vec<&[Vec3]> = history.frames().iter().map(Vec::as_slice).collect();
             let Some(adjacency) = history.built_adjacency() else {
@@ -259,20 +266,46 @@ pub fn anchored_snap(
                 adjacency,
             };
             run_parallel(&jobs, |job| {
-                job.location
-                    .and_then(|l| transfer_point(&old, l, job.last_motion, &surface, &transfer))
+                job.location.and_then(|l| {
+                    transfer_with_reference(
+                        &old,
+                        l,
+                        job.last_motion,
+                        job.reference.as_ref(),
+                        &surface,
+                        &transfer,
+                    )
+                })
             })
         };
-        let mut results = results;
+        let (mut results, mut references): (Vec<Option<Transferred>>, Vec<Option<PatchReference>>) =
+            results
+                .into_iter()
+                .map(|r| match r {
+                    Some((t, r)) => (Some(t), Some(r)),
+                    None => (None, None),
+                })
+                .unzip();
         for k in 1..jobs.len() {
             if jobs[k].pair == jobs[k - 1].pair
                 && let Some(width) = state.shapes.get(&jobs[k].pair).map(|s| s.width0)
                 && let [Some(a), Some(b)] = &mut results[k - 1..=k]
             {
+                let before = [a.point, b.point];
                 keep_width([a, b], width, &surface, &transfer, &scale);
+                // A point re-carried by its partner left its own reference.
+                for (side, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
+                    if moved {
+                        references[side] = None;
+                    }
+                }
             }
         }
-        for (job, result) in jobs.iter().zip(results) {
+        for ((job, result), reference) in jobs.iter().zip(results).zip(references) {
+            match reference {
+                Some(r) => state.references.insert((job.pair, job.side), r),
+                None => state.references.remove(&(job.pair, job.side)),
+            };
             let Ok((_, mut pair, _, _)) = pairs.get_mut(job.pair) else {
                 continue;
             };
@@ -457,6 +490,7 @@ fn hold_pairs(
         if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
             state.last_motion.insert((entity, lost), motion);
         }
+        state.references.remove(&(entity, lost));
         held.push((entity, lost));
     }
     held

@@ -1,7 +1,8 @@
 //! Carrying one anchored point from the last mesh of a topology segment onto
 //! the first mesh of the next: predict the old patch forward with its own
 //! recent motion, register it rigidly onto the new mesh, carry the point
-//! through both, and snap it with its normal.
+//! through both, and snap it with its normal; then register the patch the
+//! point had on its reference frame, and take that when it fits as well.
 
 use glam::Vec3;
 use voltrack_core::SurfaceLocation;
@@ -10,6 +11,7 @@ use super::history::VertexAdjacency;
 use super::icp::{IcpFit, IcpSettings, fit_patch};
 use super::surface::{Surface, face_normal};
 use crate::geometry::{RigidMotion, fit_rigid};
+use voltrack_spatial::SurfaceQuery;
 
 /// Tolerances of a transfer, mesh units (see [`TransferSettings::for_body`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -156,6 +158,23 @@ pub fn transfer_point(
     surface: &Surface<'_>,
     settings: &TransferSettings,
 ) -> Option<Transferred> {
+    transfer_sampled(old, location, last_motion, surface, settings).map(|(t, _)| t)
+}
+
+/// The patch a transfer registered: its points and normals on the last old
+/// frame, and the point's (denoised) position and normal there.
+struct PatchSample {
+    points: Vec<Vec3>,
+    normals: Vec<Vec3>,
+}
+
+fn transfer_sampled(
+    old: &OldSegment<'_>,
+    location: SurfaceLocation,
+    last_motion: Option<RigidMotion>,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<(Transferred, PatchSample)> {
     let newest = *old.frames.first()?;
     let p1 = evaluate(newest, old.triangles, location)?;
     let n1 = face_normal(newest, old.triangles, location.triangle);
@@ -310,7 +329,170 @@ pub fn transfer_point(
         }
     }
     let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
-    carry_with(motion, start, n1, fit, surface, settings)
+    let carried = carry_with(motion, start, n1, fit, surface, settings)?;
+    let kept: Vec<usize> = (0..now.len())
+        .filter(|&i| normals[i] != Vec3::ZERO)
+        .collect();
+    Some((
+        carried,
+        PatchSample {
+            points: kept.iter().map(|&i| now[i]).collect(),
+            normals: kept.iter().map(|&i| normals[i]).collect(),
+        },
+    ))
+}
+
+/// A point's patch as it was on its reference frame (its keyframe), with
+/// where each patch point lies on the current mesh.
+///
+/// Registering each new mesh against the last one adds every registration's
+/// error to the point: over hundreds of rebuilds the points random-walk, even
+/// on a part that does not move. Registering against the reference instead
+/// bounds the error by one registration's, as long as the patch keeps the
+/// reference's shape; when it stops fitting (the patch deforms: a joint
+/// bends), the last mesh becomes the new reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatchReference {
+    /// The patch's points on the reference frame.
+    points: Vec<Vec3>,
+    /// Their unit normals there.
+    normals: Vec<Vec3>,
+    /// The tracked point on the reference frame, and its normal.
+    point: Vec3,
+    normal: Vec3,
+    /// Each patch point's place on the current topology (moved by the
+    /// registration that placed the point), so the patch rides the surface
+    /// within a topology segment as the point does.
+    anchors: Vec<Option<SurfaceLocation>>,
+}
+
+impl PatchReference {
+    /// The reference's points and normals moved by `motion`, anchored on `surface`.
+    fn anchored(
+        points: Vec<Vec3>,
+        normals: Vec<Vec3>,
+        point: Vec3,
+        normal: Vec3,
+        motion: &RigidMotion,
+        surface: &Surface<'_>,
+        settings: &TransferSettings,
+    ) -> Self {
+        let anchors = points
+            .iter()
+            .map(|&p| {
+                surface
+                    .index
+                    .project_point_with_max_dist(motion.apply(p), settings.icp.initial_gate)
+                    .map(|hit| hit.location())
+            })
+            .collect();
+        Self {
+            points,
+            normals,
+            point,
+            normal,
+            anchors,
+        }
+    }
+
+    /// The rigid motion from the reference frame to `frame` (the last old
+    /// frame), through the anchors; `None` with too few of them.
+    fn motion_to(&self, frame: &[Vec3], triangles: &[[u32; 3]]) -> Option<RigidMotion> {
+        let (from, to): (Vec<Vec3>, Vec<Vec3>) = self
+            .points
+            .iter()
+            .zip(&self.anchors)
+            .filter_map(|(&p, a)| Some((p, evaluate(frame, triangles, (*a)?)?)))
+            .unzip();
+        (from.len() * 2 >= self.points.len().max(6)).then(|| fit_rigid(&from, &to))?
+    }
+}
+
+/// How much worse than the registration from the last mesh a registration
+/// of the reference may fit and still be taken: its inlier share may be this
+/// much lower (about five of a hundred patch points)...
+const REFERENCE_INLIER_SLACK: f32 = 0.05;
+/// ...and its residual this many times higher. Two equally good fits of
+/// about a hundred points differ in squared residual by about 14 % (one
+/// standard deviation, sqrt(2/n)): 1.2 (1.44 squared) is three of them.
+const REFERENCE_RESIDUAL_RATIO: f32 = 1.2;
+
+/// [`transfer_point`] with a reference patch: the point is carried from the
+/// last mesh as there, then its reference (if any) is registered from where
+/// that put it, and taken when it fits about as well. Returns the carried
+/// point and the reference for the next rebuild: the same one re-anchored,
+/// or the last mesh's patch when the reference no longer fits.
+#[must_use]
+pub fn transfer_with_reference(
+    old: &OldSegment<'_>,
+    location: SurfaceLocation,
+    last_motion: Option<RigidMotion>,
+    reference: Option<&PatchReference>,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<(Transferred, PatchReference)> {
+    let (chained, sample) = transfer_sampled(old, location, last_motion, surface, settings)?;
+    let newest = *old.frames.first()?;
+    if let Some(reference) = reference
+        && let Some(to_old) = reference.motion_to(newest, old.triangles)
+    {
+        let guess = chained.motion.after(&to_old);
+        let source: Vec<(Vec3, Vec3)> = reference
+            .points
+            .iter()
+            .zip(&reference.normals)
+            .map(|(&p, &n)| (guess.apply(p), guess.rotate(n)))
+            .collect();
+        let centre = guess.apply(reference.point);
+        let fit = fit_patch(&source, centre, surface, &settings.icp);
+        let ran_off = fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate;
+        let fits = !ran_off
+            && fit.inlier_share >= 0.5
+            && fit.inlier_share >= chained.fit.inlier_share - REFERENCE_INLIER_SLACK
+            && fit.residual <= REFERENCE_RESIDUAL_RATIO * chained.fit.residual;
+        if fits {
+            let total = fit.motion.after(&guess);
+            let step = total.after(&to_old.inverse());
+            // Both start from the same place and see the same surface: further
+            // apart than the registration's own precision, one of them slid,
+            // and a reference that no longer fits is the likelier one.
+            let agree = total
+                .apply(reference.point)
+                .distance(chained.motion.apply(chained.start))
+                <= settings.icp.final_gate;
+            if agree
+                && let Some(carried) = carry_with(
+                    step,
+                    to_old.apply(reference.point),
+                    to_old.rotate(reference.normal),
+                    fit,
+                    surface,
+                    settings,
+                )
+            {
+                let next = PatchReference::anchored(
+                    reference.points.clone(),
+                    reference.normals.clone(),
+                    reference.point,
+                    reference.normal,
+                    &total,
+                    surface,
+                    settings,
+                );
+                return Some((carried, next));
+            }
+        }
+    }
+    let next = PatchReference::anchored(
+        sample.points,
+        sample.normals,
+        chained.start,
+        chained.start_normal,
+        &chained.motion,
+        surface,
+        settings,
+    );
+    Some((chained, next))
 }
 
 #[cfg(test)]
@@ -369,6 +551,98 @@ mod tests {
         assert!(
             coarse < 0.55 * small,
             "coarse patch error {coarse}, small {small}"
+        );
+    }
+
+    /// A still limb, rebuilt `k`: a flattened tube (a forearm's section) with a
+    /// joint's bulge, its own triangulation each time and 1 mm of radial
+    /// noise on every vertex (as a reconstruction gives).
+    fn still_limb_rebuilt(k: usize) -> MeshFrame {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (k as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let radius = |y: f32| 0.05 + 0.03 * (-((y - 0.16) / 0.025).powi(2)).exp();
+        let at = |y: f32, phi: f32| {
+            Vec3::new(1.3 * radius(y) * phi.cos(), y, 0.8 * radius(y) * phi.sin())
+        };
+        let mut mesh = crate::test_meshes::tube(
+            70 + (k * 7) % 11,
+            40 + (k * 5) % 7,
+            0.37 * k as f32,
+            (-0.3, 0.3),
+            at,
+            "still limb",
+        );
+        for p in &mut mesh.positions {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let u = (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
+            let radial = Vec3::new(p.x, 0.0, p.z).normalize_or_zero();
+            *p += radial * (0.002 * u);
+        }
+        mesh
+    }
+
+    #[test]
+    fn a_reference_patch_keeps_a_still_point_where_chained_registrations_let_it_walk() {
+        let settings = TransferSettings::for_body(1.75);
+        let first = still_limb_rebuilt(0);
+        // A point on the side of the bulge, where the patch sees the limb's shape.
+        let start = Vec3::new(0.03, 0.13, 0.04);
+        let locate = |mesh: &MeshFrame, p: Vec3| {
+            let index = TriangleBvh::build(&mesh.positions, &mesh.triangles).unwrap();
+            index.project_point(p).unwrap().location()
+        };
+        let truth = evaluate(&first.positions, &first.triangles, locate(&first, start)).unwrap();
+        let (mut chained, mut referenced) = (
+            (locate(&first, start), None),
+            (locate(&first, start), None, None),
+        );
+        let mut old = first;
+        let (mut chained_error, mut referenced_error) = (0.0f32, 0.0f32);
+        for k in 1..=40 {
+            let new = still_limb_rebuilt(k);
+            let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+            let frames = [old.positions.as_slice()];
+            let segment = OldSegment {
+                frames: &frames,
+                triangles: &old.triangles,
+                adjacency: &adjacency,
+            };
+            let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+            let surface = Surface {
+                mesh: &new,
+                index: &index,
+            };
+            let moved =
+                transfer_point(&segment, chained.0, chained.1, &surface, &settings).unwrap();
+            chained = (moved.location, Some(moved.motion));
+            if k > 30 {
+                chained_error += moved.point.distance(truth) / 10.0;
+            }
+            let (moved, reference) = transfer_with_reference(
+                &segment,
+                referenced.0,
+                referenced.1,
+                referenced.2.as_ref(),
+                &surface,
+                &settings,
+            )
+            .unwrap();
+            referenced = (moved.location, Some(moved.motion), Some(reference));
+            if k > 30 {
+                referenced_error += moved.point.distance(truth) / 10.0;
+            }
+            old = new;
+        }
+        // Over the last ten rebuilds: the reference's error is one
+        // registration's, the chain's the sum of forty.
+        assert!(
+            referenced_error < 0.0015,
+            "with a reference {referenced_error}"
+        );
+        assert!(
+            chained_error > 2.0 * referenced_error,
+            "chained {chained_error}, with a reference {referenced_error}"
         );
     }
 }

@@ -294,9 +294,9 @@ pub fn anchored_snap(
                 let before = [a.point, b.point];
                 keep_width([a, b], width, &surface, &transfer, &scale);
                 // A point re-carried by its partner left its own reference.
-                for (side, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
+                for (slot, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
                     if moved {
-                        references[side] = None;
+                        references[slot] = None;
                     }
                 }
             }

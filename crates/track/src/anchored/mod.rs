@@ -9,10 +9,13 @@
 //!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
 //!   gated by distance and normal, damped towards the prediction), carries
 //!   the point through, snaps it with its normal and re-anchors it.
-//! - [`transfer_with_reference`] then registers the patch the point had on
-//!   its reference frame ([`PatchReference`]) and takes it when it fits as
+//! - [`transfer_with_references`] then registers the patch the point had on
+//!   a reference frame ([`PatchReference`]) and takes it when it fits as
 //!   well, so a still or rigid part's error does not add up rebuild after
-//!   rebuild; when it no longer fits, the last mesh's patch becomes the reference.
+//!   rebuild: first its latest reference, then, when that no longer fits, its
+//!   origin (the patch of the first mesh it was carried from, kept for the
+//!   whole take); when neither fits, the last mesh's patch becomes the
+//!   latest reference ([`PatchReferences`]).
 //! - Each pair is held to its shape ([`hold`]): a point whose pair's width
 //!   jumps, and which strains the skeleton and jolts more than its partner,
 //!   rode off with another body part; it is put back beside its partner
@@ -37,6 +40,6 @@ pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
 pub use transfer::{
-    OldSegment, PatchReference, TransferSettings, Transferred, carry_with, transfer_point,
-    transfer_with_reference,
+    OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred, carry_with,
+    transfer_point, transfer_with_references,
 };

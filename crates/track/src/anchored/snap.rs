@@ -20,7 +20,8 @@ use super::hold::{
 };
 use super::surface::Surface;
 use super::transfer::{
-    OldSegment, PatchReference, TransferSettings, Transferred, carry_with, transfer_with_reference,
+    OldSegment, PatchReferences, TransferSettings, Transferred, carry_with,
+    transfer_with_references,
 };
 use crate::geometry::RigidMotion;
 
@@ -54,8 +55,8 @@ pub struct AnchorState {
     pub velocity: HashMap<(Entity, PairSide), Vec3>,
     /// Edge lengths of each point's anchor triangle when it was anchored.
     pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
-    /// Each point's reference patch (see [`PatchReference`]).
-    pub references: HashMap<(Entity, PairSide), PatchReference>,
+    /// Each point's reference patches (see [`PatchReferences`]).
+    pub references: HashMap<(Entity, PairSide), PatchReferences>,
 }
 
 /// How far an anchor triangle may stretch (an edge's length over its
@@ -136,7 +137,7 @@ struct Job {
     location: Option<SurfaceLocation>,
     current: Vec3,
     last_motion: Option<RigidMotion>,
-    reference: Option<PatchReference>,
+    references: PatchReferences,
 }
 
 fn set(point: &mut TrackedPoint, position: Vec3, location: Option<SurfaceLocation>, t: usize) {
@@ -229,7 +230,11 @@ pub fn anchored_snap(
                     location: point.location,
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),
-                    reference: state.references.get(&(entity, side)).cloned(),
+                    references: state
+                        .references
+                        .get(&(entity, side))
+                        .cloned()
+                        .unwrap_or_default(),
                 }),
             }
         }
@@ -254,7 +259,7 @@ pub fn anchored_snap(
     let surface = Surface { mesh, index };
     if !jobs.is_empty() {
         history.adjacency();
-        let results: Vec<Option<(Transferred, PatchReference)>> = {
+        let results: Vec<Option<(Transferred, PatchReferences)>> = {
             let history = &*history;
             let frames: Vec<&[Vec3]> = history.frames().iter().map(Vec::as_slice).collect();
             let Some(adjacency) = history.built_adjacency() else {
@@ -267,25 +272,27 @@ pub fn anchored_snap(
             };
             run_parallel(&jobs, |job| {
                 job.location.and_then(|l| {
-                    transfer_with_reference(
+                    transfer_with_references(
                         &old,
                         l,
                         job.last_motion,
-                        job.reference.as_ref(),
+                        &job.references,
                         &surface,
                         &transfer,
                     )
                 })
             })
         };
-        let (mut results, mut references): (Vec<Option<Transferred>>, Vec<Option<PatchReference>>) =
-            results
-                .into_iter()
-                .map(|r| match r {
-                    Some((t, r)) => (Some(t), Some(r)),
-                    None => (None, None),
-                })
-                .unzip();
+        let (mut results, mut references): (
+            Vec<Option<Transferred>>,
+            Vec<Option<PatchReferences>>,
+        ) = results
+            .into_iter()
+            .map(|r| match r {
+                Some((t, r)) => (Some(t), Some(r)),
+                None => (None, None),
+            })
+            .unzip();
         for k in 1..jobs.len() {
             if jobs[k].pair == jobs[k - 1].pair
                 && let Some(width) = state.shapes.get(&jobs[k].pair).map(|s| s.width0)
@@ -293,10 +300,11 @@ pub fn anchored_snap(
             {
                 let before = [a.point, b.point];
                 keep_width([a, b], width, &surface, &transfer, &scale);
-                // A point re-carried by its partner left its own reference.
+                // A point re-carried by its partner left its latest
+                // reference; its origin still says where it belongs.
                 for (slot, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
-                    if moved {
-                        references[slot] = None;
+                    if moved && let Some(r) = &mut references[slot] {
+                        r.recent = None;
                     }
                 }
             }
@@ -490,7 +498,10 @@ fn hold_pairs(
         if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
             state.last_motion.insert((entity, lost), motion);
         }
-        state.references.remove(&(entity, lost));
+        // Put back from its partner: its latest reference is no longer its own.
+        if let Some(r) = state.references.get_mut(&(entity, lost)) {
+            r.recent = None;
+        }
         held.push((entity, lost));
     }
     held

@@ -395,6 +395,24 @@ impl PatchReference {
         }
     }
 
+    /// The same reference, anchored where `motion` puts it on `surface`.
+    fn reanchored(
+        &self,
+        motion: &RigidMotion,
+        surface: &Surface<'_>,
+        settings: &TransferSettings,
+    ) -> Self {
+        Self::anchored(
+            self.points.clone(),
+            self.normals.clone(),
+            self.point,
+            self.normal,
+            motion,
+            surface,
+            settings,
+        )
+    }
+
     /// The rigid motion from the reference frame to `frame` (the last old
     /// frame), through the anchors; `None` with too few of them.
     fn motion_to(&self, frame: &[Vec3], triangles: &[[u32; 3]]) -> Option<RigidMotion> {
@@ -408,6 +426,25 @@ impl PatchReference {
     }
 }
 
+/// A point's reference patches: its origin, the patch it had on the first
+/// mesh it was carried from (where its error is the calibration's), and the
+/// latest one, which stands in while the origin does not fit.
+///
+/// A single reference, replaced by the last mesh's patch whenever it stops
+/// fitting, is replaced at many rebuilds on blended skin, and each
+/// replacement adds one registration's error. The origin is kept instead, and
+/// registered whenever the latest reference stops fitting: it fits again
+/// when the body comes back to a shape like its first (a gait cycle, a part
+/// at rest), and then takes the point back to within one registration of
+/// where it started.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PatchReferences {
+    /// The first reference, kept for the whole take.
+    pub origin: Option<PatchReference>,
+    /// The latest reference, while the origin does not fit; `None` while it does.
+    pub recent: Option<PatchReference>,
+}
+
 /// How much worse than the registration from the last mesh a registration
 /// of the reference may fit and still be taken: its inlier share may be this
 /// much lower (about five of a hundred patch points)...
@@ -417,82 +454,136 @@ const REFERENCE_INLIER_SLACK: f32 = 0.05;
 /// standard deviation, sqrt(2/n)): 1.2 (1.44 squared) is three of them.
 const REFERENCE_RESIDUAL_RATIO: f32 = 1.2;
 
-/// [`transfer_point`] with a reference patch: the point is carried from the
-/// last mesh as there, then its reference (if any) is registered from where
-/// that put it, and taken when it fits about as well. Returns the carried
-/// point and the reference for the next rebuild: the same one re-anchored,
-/// or the last mesh's patch when the reference no longer fits.
+/// What registering one reference gave.
+enum Registered {
+    /// It fits and agrees: the point carried through it, the reference re-anchored.
+    Taken(Transferred, PatchReference),
+    /// It does not: the reference re-anchored where the last mesh's registration puts it.
+    Kept(PatchReference),
+}
+
+/// Registers `reference` from where `chained` put the point; `None` when
+/// its anchors on the last old frame are too few to place it.
+fn register_reference(
+    reference: &PatchReference,
+    chained: &Transferred,
+    old: &OldSegment<'_>,
+    surface: &Surface<'_>,
+    settings: &TransferSettings,
+) -> Option<Registered> {
+    let newest = *old.frames.first()?;
+    let to_old = reference.motion_to(newest, old.triangles)?;
+    let guess = chained.motion.after(&to_old);
+    let source: Vec<(Vec3, Vec3)> = reference
+        .points
+        .iter()
+        .zip(&reference.normals)
+        .map(|(&p, &n)| (guess.apply(p), guess.rotate(n)))
+        .collect();
+    let centre = guess.apply(reference.point);
+    let fit = fit_patch(&source, centre, surface, &settings.icp);
+    let ran_off = fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate;
+    let fits = !ran_off
+        && fit.inlier_share >= 0.5
+        && fit.inlier_share >= chained.fit.inlier_share - REFERENCE_INLIER_SLACK
+        && fit.residual <= REFERENCE_RESIDUAL_RATIO * chained.fit.residual;
+    let reanchored = |motion: &RigidMotion| reference.reanchored(motion, surface, settings);
+    if fits {
+        let total = fit.motion.after(&guess);
+        let step = total.after(&to_old.inverse());
+        // Both start from the same place and see the same surface: further
+        // apart than the registration's own precision, one of them slid,
+        // and a reference that no longer fits is the likelier one.
+        let agree = total
+            .apply(reference.point)
+            .distance(chained.motion.apply(chained.start))
+            <= settings.icp.final_gate;
+        if agree
+            && let Some(carried) = carry_with(
+                step,
+                to_old.apply(reference.point),
+                to_old.rotate(reference.normal),
+                fit,
+                surface,
+                settings,
+            )
+        {
+            return Some(Registered::Taken(carried, reanchored(&total)));
+        }
+    }
+    Some(Registered::Kept(reanchored(&guess)))
+}
+
+/// [`transfer_point`] with reference patches: the point is carried from the
+/// last mesh as there, then its latest reference and, failing that, its
+/// origin are registered from where that put it, and the first that fits
+/// about as well is taken. Returns the carried point and the references for
+/// the next rebuild: the origin re-anchored (the last mesh's patch on the
+/// first transfer), and the latest one: re-anchored when it was taken, none
+/// when the origin was, the last mesh's patch when neither fits.
 #[must_use]
-pub fn transfer_with_reference(
+pub fn transfer_with_references(
     old: &OldSegment<'_>,
     location: SurfaceLocation,
     last_motion: Option<RigidMotion>,
-    reference: Option<&PatchReference>,
+    references: &PatchReferences,
     surface: &Surface<'_>,
     settings: &TransferSettings,
-) -> Option<(Transferred, PatchReference)> {
+) -> Option<(Transferred, PatchReferences)> {
     let (chained, sample) = transfer_sampled(old, location, last_motion, surface, settings)?;
-    let newest = *old.frames.first()?;
-    if let Some(reference) = reference
-        && let Some(to_old) = reference.motion_to(newest, old.triangles)
+    let last_patch = || {
+        PatchReference::anchored(
+            sample.points.clone(),
+            sample.normals.clone(),
+            chained.start,
+            chained.start_normal,
+            &chained.motion,
+            surface,
+            settings,
+        )
+    };
+    let Some(origin) = &references.origin else {
+        // The first transfer: the last mesh's patch is where the point's
+        // error is the calibration's.
+        let next = PatchReferences {
+            origin: Some(last_patch()),
+            recent: None,
+        };
+        return Some((chained, next));
+    };
+    // The latest reference first: while it fits, the origin only rides along.
+    if let Some(recent) = &references.recent
+        && let Some(Registered::Taken(carried, recent)) =
+            register_reference(recent, &chained, old, surface, settings)
     {
-        let guess = chained.motion.after(&to_old);
-        let source: Vec<(Vec3, Vec3)> = reference
-            .points
-            .iter()
-            .zip(&reference.normals)
-            .map(|(&p, &n)| (guess.apply(p), guess.rotate(n)))
-            .collect();
-        let centre = guess.apply(reference.point);
-        let fit = fit_patch(&source, centre, surface, &settings.icp);
-        let ran_off = fit.motion.apply(centre).distance(centre) > settings.icp.initial_gate;
-        let fits = !ran_off
-            && fit.inlier_share >= 0.5
-            && fit.inlier_share >= chained.fit.inlier_share - REFERENCE_INLIER_SLACK
-            && fit.residual <= REFERENCE_RESIDUAL_RATIO * chained.fit.residual;
-        if fits {
-            let total = fit.motion.after(&guess);
-            let step = total.after(&to_old.inverse());
-            // Both start from the same place and see the same surface: further
-            // apart than the registration's own precision, one of them slid,
-            // and a reference that no longer fits is the likelier one.
-            let agree = total
-                .apply(reference.point)
-                .distance(chained.motion.apply(chained.start))
-                <= settings.icp.final_gate;
-            if agree
-                && let Some(carried) = carry_with(
-                    step,
-                    to_old.apply(reference.point),
-                    to_old.rotate(reference.normal),
-                    fit,
-                    surface,
-                    settings,
-                )
-            {
-                let next = PatchReference::anchored(
-                    reference.points.clone(),
-                    reference.normals.clone(),
-                    reference.point,
-                    reference.normal,
-                    &total,
-                    surface,
-                    settings,
-                );
-                return Some((carried, next));
-            }
-        }
+        let origin = origin
+            .motion_to(old.frames[0], old.triangles)
+            .map(|to_old| origin.reanchored(&chained.motion.after(&to_old), surface, settings));
+        let next = PatchReferences {
+            origin,
+            recent: Some(recent),
+        };
+        return Some((carried, next));
     }
-    let next = PatchReference::anchored(
-        sample.points,
-        sample.normals,
-        chained.start,
-        chained.start_normal,
-        &chained.motion,
-        surface,
-        settings,
-    );
-    Some((chained, next))
+    match register_reference(origin, &chained, old, surface, settings) {
+        Some(Registered::Taken(carried, origin)) => Some((
+            carried,
+            PatchReferences {
+                origin: Some(origin),
+                recent: None,
+            },
+        )),
+        kept => Some((
+            chained,
+            PatchReferences {
+                origin: match kept {
+                    Some(Registered::Kept(origin)) => Some(origin),
+                    _ => None,
+                },
+                recent: Some(last_patch()),
+            },
+        )),
+    }
 }
 
 #[cfg(test)]
@@ -558,6 +649,13 @@ mod tests {
     /// joint's bulge, its own triangulation each time and 1 mm of radial
     /// noise on every vertex (as a reconstruction gives).
     fn still_limb_rebuilt(k: usize) -> MeshFrame {
+        still_limb_dented(k, 0.0)
+    }
+
+    /// [`still_limb_rebuilt`] with a dent `depth` deep (a muscle bulging and
+    /// relaxing under the skin), 2 cm wide, a little below the bulge on the
+    /// side the reference tests track.
+    fn still_limb_dented(k: usize, depth: f32) -> MeshFrame {
         let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (k as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
         let radius = |y: f32| 0.05 + 0.03 * (-((y - 0.16) / 0.025).powi(2)).exp();
         let at = |y: f32, phi: f32| {
@@ -577,7 +675,8 @@ mod tests {
                 .wrapping_add(1_442_695_040_888_963_407);
             let u = (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
             let radial = Vec3::new(p.x, 0.0, p.z).normalize_or_zero();
-            *p += radial * (0.002 * u);
+            let near = (*p - Vec3::new(0.035, 0.11, 0.04)).length_squared() / (0.02f32 * 0.02);
+            *p += radial * (0.002 * u - depth * (-near).exp());
         }
         mesh
     }
@@ -595,7 +694,7 @@ mod tests {
         let truth = evaluate(&first.positions, &first.triangles, locate(&first, start)).unwrap();
         let (mut chained, mut referenced) = (
             (locate(&first, start), None),
-            (locate(&first, start), None, None),
+            (locate(&first, start), None, PatchReferences::default()),
         );
         let mut old = first;
         let (mut chained_error, mut referenced_error) = (0.0f32, 0.0f32);
@@ -619,16 +718,16 @@ mod tests {
             if k > 30 {
                 chained_error += moved.point.distance(truth) / 10.0;
             }
-            let (moved, reference) = transfer_with_reference(
+            let (moved, references) = transfer_with_references(
                 &segment,
                 referenced.0,
                 referenced.1,
-                referenced.2.as_ref(),
+                &referenced.2,
                 &surface,
                 &settings,
             )
             .unwrap();
-            referenced = (moved.location, Some(moved.motion), Some(reference));
+            referenced = (moved.location, Some(moved.motion), references);
             if k > 30 {
                 referenced_error += moved.point.distance(truth) / 10.0;
             }
@@ -643,6 +742,67 @@ mod tests {
         assert!(
             chained_error > 2.0 * referenced_error,
             "chained {chained_error}, with a reference {referenced_error}"
+        );
+    }
+    #[test]
+    fn the_origin_takes_a_point_back_once_the_body_returns_to_its_first_shape() {
+        // The skin near the point dents by up to DEPTH and relaxes, every ten
+        // rebuilds (a muscle under it working through a cycle): the first
+        // shape stops fitting and fits again. A reference replaced whenever
+        // it stops fitting carries on each replacement's error; the origin
+        // takes the point back each time the dent is gone.
+        const DEPTH: f32 = 0.012;
+        let settings = TransferSettings::for_body(1.75);
+        let depth = |k: usize| DEPTH * (std::f32::consts::PI * k as f32 / 10.0).sin().powi(2);
+        let mesh = |k: usize| still_limb_dented(k, depth(k));
+        let first = mesh(0);
+        let start = Vec3::new(0.03, 0.13, 0.04);
+        let index = TriangleBvh::build(&first.positions, &first.triangles).unwrap();
+        let location = index.project_point(start).unwrap().location();
+        let truth = evaluate(&first.positions, &first.triangles, location).unwrap();
+        // Main's references, and a single one replaced whenever it stops
+        // fitting (the origin slot holding the latest reference).
+        let mut kept = (location, None, PatchReferences::default());
+        let mut single = kept.clone();
+        let (mut kept_error, mut single_error) = (0.0f32, 0.0f32);
+        let mut old = first;
+        for k in 1..=40 {
+            let new = mesh(k);
+            let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+            let frames = [old.positions.as_slice()];
+            let segment = OldSegment {
+                frames: &frames,
+                triangles: &old.triangles,
+                adjacency: &adjacency,
+            };
+            let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+            let surface = Surface {
+                mesh: &new,
+                index: &index,
+            };
+            for (state, error, replace) in [
+                (&mut kept, &mut kept_error, false),
+                (&mut single, &mut single_error, true),
+            ] {
+                let (moved, mut references) = transfer_with_references(
+                    &segment, state.0, state.1, &state.2, &surface, &settings,
+                )
+                .unwrap();
+                if replace && references.recent.is_some() {
+                    references.origin = references.recent.take();
+                }
+                if k > 20 && depth(k) < 0.1 * DEPTH {
+                    *error += moved.point.distance(truth) / 6.0;
+                }
+                *state = (moved.location, Some(moved.motion), references);
+            }
+            old = new;
+        }
+        // Over the last six rebuilds without a dent (k = 21, 29, 30, 31, 39, 40).
+        assert!(kept_error < 0.001, "with the origin {kept_error}");
+        assert!(
+            single_error > 2.0 * kept_error,
+            "a single reference {single_error}, with the origin {kept_error}"
         );
     }
 }

@@ -93,7 +93,7 @@ pub fn fit_patch(
         1.0
     };
     let mut gate = settings.initial_gate.max(settings.final_gate);
-    let mut condition = 0.0;
+    let mut last_normal_equations: Option<[[f64; 6]; 6]> = None;
     for _ in 0..iterations {
         let c = motion.apply_f64(centre.as_dvec3());
         let mut h = [[0.0f64; 6]; 6];
@@ -129,14 +129,8 @@ pub fn fit_patch(
         if weight_sum <= 0.0 {
             break;
         }
-        condition = {
-            let e = SymmetricEigen::new(&h);
-            if e.values[5] > 0.0 {
-                (e.values[0] / e.values[5]).max(0.0)
-            } else {
-                0.0
-            }
-        };
+        // The condition reported is the last iteration's: decomposed once, after the loop.
+        last_normal_equations = Some(h);
         let lambda = settings.damping * weight_sum;
         for i in 0..6 {
             h[i][i] += lambda;
@@ -165,6 +159,14 @@ pub fn fit_patch(
     if !motion.is_finite() {
         return IcpFit::none();
     }
+    let condition = last_normal_equations.map_or(0.0, |h| {
+        let e = SymmetricEigen::new(&h);
+        if e.values[5] > 0.0 {
+            (e.values[0] / e.values[5]).max(0.0)
+        } else {
+            0.0
+        }
+    });
     // Score the final pose with the final gate.
     let (mut inliers, mut sum) = (0usize, 0.0f64);
     for &(s, n_s) in source {

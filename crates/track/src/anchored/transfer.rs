@@ -543,8 +543,9 @@ pub fn transfer_with_references(
         )
     };
     let Some(origin) = &references.origin else {
-        // The first transfer: the last mesh's patch is where the point's
-        // error is the calibration's.
+        // No origin yet: the first transfer, where the last mesh's patch is
+        // where the point's error is the calibration's (or one whose anchors
+        // were lost, and the last mesh's patch is the best there is).
         let next = PatchReferences {
             origin: Some(last_patch()),
             recent: None,
@@ -565,25 +566,14 @@ pub fn transfer_with_references(
         };
         return Some((carried, next));
     }
-    match register_reference(origin, &chained, old, surface, settings) {
-        Some(Registered::Taken(carried, origin)) => Some((
-            carried,
-            PatchReferences {
-                origin: Some(origin),
-                recent: None,
-            },
-        )),
-        kept => Some((
-            chained,
-            PatchReferences {
-                origin: match kept {
-                    Some(Registered::Kept(origin)) => Some(origin),
-                    _ => None,
-                },
-                recent: Some(last_patch()),
-            },
-        )),
-    }
+    let (carried, origin, recent) =
+        match register_reference(origin, &chained, old, surface, settings) {
+            Some(Registered::Taken(carried, origin)) => (carried, Some(origin), None),
+            Some(Registered::Kept(origin)) => (chained, Some(origin), Some(last_patch())),
+            // Too few of its anchors left on the last mesh to place it: lost.
+            None => (chained, None, Some(last_patch())),
+        };
+    Some((carried, PatchReferences { origin, recent }))
 }
 
 #[cfg(test)]

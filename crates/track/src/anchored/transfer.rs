@@ -454,12 +454,14 @@ const REFERENCE_INLIER_SLACK: f32 = 0.05;
 /// standard deviation, sqrt(2/n)): 1.2 (1.44 squared) is three of them.
 const REFERENCE_RESIDUAL_RATIO: f32 = 1.2;
 
-/// What registering one reference gave.
+/// What registering one reference gave, with the motion from its frame to
+/// the new mesh that its anchors are to be moved by (so that only the
+/// references kept are anchored again).
 enum Registered {
-    /// It fits and agrees: the point carried through it, the reference re-anchored.
-    Taken(Transferred, PatchReference),
-    /// It does not: the reference re-anchored where the last mesh's registration puts it.
-    Kept(PatchReference),
+    /// It fits and agrees: the point carried through it, and its registered motion.
+    Taken(Transferred, RigidMotion),
+    /// It does not: where the last mesh's registration puts it.
+    Kept(RigidMotion),
 }
 
 /// Registers `reference` from where `chained` put the point; `None` when
@@ -487,7 +489,6 @@ fn register_reference(
         && fit.inlier_share >= 0.5
         && fit.inlier_share >= chained.fit.inlier_share - REFERENCE_INLIER_SLACK
         && fit.residual <= REFERENCE_RESIDUAL_RATIO * chained.fit.residual;
-    let reanchored = |motion: &RigidMotion| reference.reanchored(motion, surface, settings);
     if fits {
         let total = fit.motion.after(&guess);
         let step = total.after(&to_old.inverse());
@@ -508,10 +509,10 @@ fn register_reference(
                 settings,
             )
         {
-            return Some(Registered::Taken(carried, reanchored(&total)));
+            return Some(Registered::Taken(carried, total));
         }
     }
-    Some(Registered::Kept(reanchored(&guess)))
+    Some(Registered::Kept(guess))
 }
 
 /// [`transfer_point`] with reference patches: the point is carried from the
@@ -554,9 +555,10 @@ pub fn transfer_with_references(
     };
     // The latest reference first: while it fits, the origin only rides along.
     if let Some(recent) = &references.recent
-        && let Some(Registered::Taken(carried, recent)) =
+        && let Some(Registered::Taken(carried, motion)) =
             register_reference(recent, &chained, old, surface, settings)
     {
+        let recent = recent.reanchored(&motion, surface, settings);
         let origin = origin
             .motion_to(old.frames[0], old.triangles)
             .map(|to_old| origin.reanchored(&chained.motion.after(&to_old), surface, settings));
@@ -568,8 +570,16 @@ pub fn transfer_with_references(
     }
     let (carried, origin, recent) =
         match register_reference(origin, &chained, old, surface, settings) {
-            Some(Registered::Taken(carried, origin)) => (carried, Some(origin), None),
-            Some(Registered::Kept(origin)) => (chained, Some(origin), Some(last_patch())),
+            Some(Registered::Taken(carried, motion)) => (
+                carried,
+                Some(origin.reanchored(&motion, surface, settings)),
+                None,
+            ),
+            Some(Registered::Kept(motion)) => (
+                chained,
+                Some(origin.reanchored(&motion, surface, settings)),
+                Some(last_patch()),
+            ),
             // Too few of its anchors left on the last mesh to place it: lost.
             None => (chained, None, Some(last_patch())),
         };

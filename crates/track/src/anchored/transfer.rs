@@ -681,6 +681,34 @@ mod tests {
         mesh
     }
 
+    /// Runs `step(k, old, new)` for each rebuild k = 1..=`rebuilds` of the
+    /// meshes `mesh(k)`, the old segment a single frame (the mesh before).
+    fn for_each_rebuild(
+        first: MeshFrame,
+        rebuilds: usize,
+        mesh: impl Fn(usize) -> MeshFrame,
+        mut step: impl FnMut(usize, &OldSegment<'_>, &Surface<'_>),
+    ) {
+        let mut old = first;
+        for k in 1..=rebuilds {
+            let new = mesh(k);
+            let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+            let frames = [old.positions.as_slice()];
+            let segment = OldSegment {
+                frames: &frames,
+                triangles: &old.triangles,
+                adjacency: &adjacency,
+            };
+            let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+            let surface = Surface {
+                mesh: &new,
+                index: &index,
+            };
+            step(k, &segment, &surface);
+            old = new;
+        }
+    }
+
     #[test]
     fn a_reference_patch_keeps_a_still_point_where_chained_registrations_let_it_walk() {
         let settings = TransferSettings::for_body(1.75);
@@ -696,34 +724,19 @@ mod tests {
             (locate(&first, start), None),
             (locate(&first, start), None, PatchReferences::default()),
         );
-        let mut old = first;
         let (mut chained_error, mut referenced_error) = (0.0f32, 0.0f32);
-        for k in 1..=40 {
-            let new = still_limb_rebuilt(k);
-            let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
-            let frames = [old.positions.as_slice()];
-            let segment = OldSegment {
-                frames: &frames,
-                triangles: &old.triangles,
-                adjacency: &adjacency,
-            };
-            let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
-            let surface = Surface {
-                mesh: &new,
-                index: &index,
-            };
-            let moved =
-                transfer_point(&segment, chained.0, chained.1, &surface, &settings).unwrap();
+        for_each_rebuild(first, 40, still_limb_rebuilt, |k, segment, surface| {
+            let moved = transfer_point(segment, chained.0, chained.1, surface, &settings).unwrap();
             chained = (moved.location, Some(moved.motion));
             if k > 30 {
                 chained_error += moved.point.distance(truth) / 10.0;
             }
             let (moved, references) = transfer_with_references(
-                &segment,
+                segment,
                 referenced.0,
                 referenced.1,
                 &referenced.2,
-                &surface,
+                surface,
                 &settings,
             )
             .unwrap();
@@ -731,8 +744,7 @@ mod tests {
             if k > 30 {
                 referenced_error += moved.point.distance(truth) / 10.0;
             }
-            old = new;
-        }
+        });
         // Over the last ten rebuilds: the reference's error is one
         // registration's, the chain's the sum of forty.
         assert!(
@@ -744,6 +756,7 @@ mod tests {
             "chained {chained_error}, with a reference {referenced_error}"
         );
     }
+
     #[test]
     fn the_origin_takes_a_point_back_once_the_body_returns_to_its_first_shape() {
         // The skin near the point dents by up to DEPTH and relaxes, every ten
@@ -765,27 +778,13 @@ mod tests {
         let mut kept = (location, None, PatchReferences::default());
         let mut single = kept.clone();
         let (mut kept_error, mut single_error) = (0.0f32, 0.0f32);
-        let mut old = first;
-        for k in 1..=40 {
-            let new = mesh(k);
-            let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
-            let frames = [old.positions.as_slice()];
-            let segment = OldSegment {
-                frames: &frames,
-                triangles: &old.triangles,
-                adjacency: &adjacency,
-            };
-            let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
-            let surface = Surface {
-                mesh: &new,
-                index: &index,
-            };
+        for_each_rebuild(first, 40, mesh, |k, segment, surface| {
             for (state, error, replace) in [
                 (&mut kept, &mut kept_error, false),
                 (&mut single, &mut single_error, true),
             ] {
                 let (moved, mut references) = transfer_with_references(
-                    &segment, state.0, state.1, &state.2, &surface, &settings,
+                    segment, state.0, state.1, &state.2, surface, &settings,
                 )
                 .unwrap();
                 if replace && references.recent.is_some() {
@@ -796,8 +795,7 @@ mod tests {
                 }
                 *state = (moved.location, Some(moved.motion), references);
             }
-            old = new;
-        }
+        });
         // Over the last six rebuilds without a dent (k = 21, 29, 30, 31, 39, 40).
         assert!(kept_error < 0.001, "with the origin {kept_error}");
         assert!(

@@ -230,11 +230,8 @@ pub fn anchored_snap(
                     location: point.location,
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),
-                    references: state
-                        .references
-                        .get(&(entity, side))
-                        .cloned()
-                        .unwrap_or_default(),
+                    // Taken, not copied: the transfer hands them back.
+                    references: state.references.remove(&(entity, side)).unwrap_or_default(),
                 }),
             }
         }

@@ -181,29 +181,39 @@ impl VertexAdjacency {
         limit: usize,
     ) -> Vec<u32> {
         let r2 = radius * radius;
-        // A fast hash: the set is probed a dozen times per patch vertex.
-        let mut seen = rustc_hash::FxHashSet::default();
-        let mut queue = std::collections::VecDeque::new();
+        // One bit a vertex: the set is probed a dozen times per patch vertex,
+        // and a bitset of the whole mesh is a few kB, cheaper than hashing.
+        let mut seen = vec![0u64; positions.len().div_ceil(64)];
+        let mut insert = |v: u32| {
+            let (word, bit) = (v as usize / 64, 1u64 << (v % 64));
+            let fresh = seen[word] & bit == 0;
+            seen[word] |= bit;
+            fresh
+        };
+        // The walk visits vertices in order: the output is the queue itself.
         let mut out = Vec::new();
         for &s in seeds {
-            if (s as usize) < positions.len() && seen.insert(s) {
-                queue.push_back(s);
+            if (s as usize) < positions.len() && insert(s) {
+                out.push(s);
             }
         }
-        while let Some(v) = queue.pop_front() {
-            out.push(v);
-            if out.len() >= limit {
+        let mut next = 0;
+        while next < out.len() && next < limit {
+            let v = out[next];
+            next += 1;
+            if next >= limit {
                 break;
             }
             for &n in self.neighbours(v) {
                 if let Some(p) = positions.get(n as usize)
                     && p.distance_squared(centre) <= r2
-                    && seen.insert(n)
+                    && insert(n)
                 {
-                    queue.push_back(n);
+                    out.push(n);
                 }
             }
         }
+        out.truncate(next);
         out
     }
 }

@@ -20,6 +20,20 @@ pub trait IcpTarget {
     /// The closest surface point within `max_distance` of `point` and the
     /// unit normal of the surface there, or `None`.
     fn closest_with_normal(&self, point: Vec3, max_distance: f32) -> Option<(Vec3, Vec3)>;
+
+    /// [`closest_with_normal`](Self::closest_with_normal) for a query near
+    /// the last one of the same source point: `hint` is the triangle (or
+    /// whatever the target names its pieces by) found then, and is updated.
+    /// A target may use it to bound its search; the answer must be the same.
+    fn closest_with_normal_near(
+        &self,
+        point: Vec3,
+        max_distance: f32,
+        hint: &mut Option<u32>,
+    ) -> Option<(Vec3, Vec3)> {
+        let _ = hint;
+        self.closest_with_normal(point, max_distance)
+    }
 }
 
 /// How [`fit_patch`] runs; distances in mesh units.
@@ -94,15 +108,18 @@ pub fn fit_patch(
     };
     let mut gate = settings.initial_gate.max(settings.final_gate);
     let mut last_normal_equations: Option<[[f64; 6]; 6]> = None;
+    // Each source point moves little from one iteration to the next: the
+    // surface piece it matched last bounds the search for its next match.
+    let mut hints: Vec<Option<u32>> = vec![None; source.len()];
     for _ in 0..iterations {
         let c = motion.apply_f64(centre.as_dvec3());
         let mut h = [[0.0f64; 6]; 6];
         let mut g = [0.0f64; 6];
         let mut weight_sum = 0.0;
-        for &(s, n_s) in source {
+        for (&(s, n_s), hint) in source.iter().zip(&mut hints) {
             let s = motion.apply_f64(s.as_dvec3());
             let n_s = motion.rotation * n_s.as_dvec3();
-            let Some((q, n_q)) = target.closest_with_normal(s.as_vec3(), gate) else {
+            let Some((q, n_q)) = target.closest_with_normal_near(s.as_vec3(), gate, hint) else {
                 continue;
             };
             let n_q = n_q.as_dvec3();
@@ -169,10 +186,10 @@ pub fn fit_patch(
     });
     // Score the final pose with the final gate.
     let (mut inliers, mut sum) = (0usize, 0.0f64);
-    for &(s, n_s) in source {
+    for (&(s, n_s), hint) in source.iter().zip(&mut hints) {
         let s = motion.apply(s);
         let n_s = motion.rotate(n_s);
-        if let Some((q, n_q)) = target.closest_with_normal(s, settings.final_gate)
+        if let Some((q, n_q)) = target.closest_with_normal_near(s, settings.final_gate, hint)
             && n_s.dot(n_q) >= settings.min_normal_cos
         {
             let r = f64::from((q - s).dot(n_q));

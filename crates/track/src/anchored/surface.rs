@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 use voltrack_core::{MeshFrame, SurfaceLocation};
-use voltrack_spatial::{SurfaceQuery, TriangleBvh};
+use voltrack_spatial::{SurfaceQuery, TriangleBvh, closest_point_on_triangle};
 
 use super::icp::IcpTarget;
 
@@ -108,5 +108,110 @@ impl IcpTarget for Surface<'_> {
             .project_point_with_max_dist(point, max_distance)?;
         let n = face_normal(&self.mesh.positions, &self.mesh.triangles, hit.triangle);
         (n != Vec3::ZERO).then_some((hit.point, n))
+    }
+
+    fn closest_with_normal_near(
+        &self,
+        point: Vec3,
+        max_distance: f32,
+        hint: &mut Option<u32>,
+    ) -> Option<(Vec3, Vec3)> {
+        // The hinted triangle's distance bounds the closest one's: the index
+        // then skips every node farther than that. A little slack keeps the
+        // hinted triangle itself inside the bound despite rounding.
+        let bound = hint
+            .and_then(|t| {
+                let [i, j, k] = *self.mesh.triangles.get(t as usize)?;
+                let p = &self.mesh.positions;
+                let (a, b, c) = (
+                    *p.get(i as usize)?,
+                    *p.get(j as usize)?,
+                    *p.get(k as usize)?,
+                );
+                let d = closest_point_on_triangle(point, a, b, c)
+                    .point
+                    .distance(point);
+                Some(d * (1.0 + 1e-4) + 1e-4 * max_distance)
+            })
+            .map_or(max_distance, |d| d.min(max_distance));
+        let hit = self.index.project_point_with_max_dist(point, bound);
+        *hint = hit.map(|h| h.triangle);
+        let hit = hit?;
+        let n = face_normal(&self.mesh.positions, &self.mesh.triangles, hit.triangle);
+        (n != Vec3::ZERO).then_some((hit.point, n))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bumpy 40 × 40 grid folded into a half-pipe: queries have near ties.
+    fn half_pipe() -> MeshFrame {
+        let n = 40u32;
+        let mut positions = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let a = std::f32::consts::PI * i as f32 / (n - 1) as f32;
+                let bump = 0.01 * ((i * 7 + j * 3) % 5) as f32;
+                positions.push(Vec3::new(
+                    a.cos() * (1.0 + bump),
+                    a.sin() * (1.0 + bump),
+                    j as f32 * 0.08,
+                ));
+            }
+        }
+        let mut triangles = Vec::new();
+        for i in 0..n - 1 {
+            for j in 0..n - 1 {
+                let v = i * n + j;
+                triangles.push([v, v + 1, v + n]);
+                triangles.push([v + 1, v + n + 1, v + n]);
+            }
+        }
+        MeshFrame {
+            positions,
+            triangles,
+            ..MeshFrame::default()
+        }
+    }
+
+    #[test]
+    fn a_hinted_query_answers_as_the_plain_one_whatever_the_hint() {
+        let mesh = half_pipe();
+        let index = TriangleBvh::build(&mesh.positions, &mesh.triangles).unwrap();
+        let surface = Surface {
+            mesh: &mesh,
+            index: &index,
+        };
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let triangles = mesh.triangles.len() as u32;
+        for k in 0..2000 {
+            let query = Vec3::new(next() * 2.4 - 1.2, next() * 1.4 - 0.2, next() * 3.4 - 0.1);
+            let gate = [0.02, 0.1, 0.5, f32::INFINITY][k % 4];
+            let plain = surface.closest_with_normal(query, gate);
+            // No hint, the right piece, a far one, one that does not exist.
+            let mut found = None;
+            let first = surface.closest_with_normal_near(query, gate, &mut found);
+            assert_eq!(first, plain);
+            let far = (next() * triangles as f32) as u32;
+            for hint in [found, Some(far), Some(triangles + 7)] {
+                let mut hint = hint;
+                assert_eq!(
+                    surface.closest_with_normal_near(query, gate, &mut hint),
+                    plain,
+                    "query {query} gate {gate}"
+                );
+                assert_eq!(
+                    hint.is_some(),
+                    plain.is_some(),
+                    "the hint is what was found"
+                );
+            }
+        }
     }
 }

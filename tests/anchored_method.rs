@@ -301,3 +301,92 @@ fn a_point_whose_surface_rides_off_is_put_back_beside_its_partner() {
     // The slide is 36 cm by the end; the frames it was held on say so.
     assert!(held >= 1, "no frame was marked as held");
 }
+
+/// A smooth open tube along y, 1 m long and 5 cm in radius, as `rings` ×
+/// `sectors` quads whose seam starts at `phase`: nothing on its middle
+/// tells a registration where along it a patch is.
+fn tube(rings: usize, sectors: usize, phase: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut positions = Vec::new();
+    for r in 0..=rings {
+        let y = -0.5 + r as f32 / rings as f32;
+        for s in 0..sectors {
+            let phi = phase + std::f32::consts::TAU * s as f32 / sectors as f32;
+            positions.push(Vec3::new(0.05 * phi.cos(), y, 0.05 * phi.sin()));
+        }
+    }
+    let at = |r: usize, s: usize| (r * sectors + s % sectors) as u32;
+    let mut triangles = Vec::new();
+    for r in 0..rings {
+        for s in 0..sectors {
+            triangles.push([at(r, s), at(r + 1, s + 1), at(r, s + 1)]);
+            triangles.push([at(r, s), at(r + 1, s), at(r + 1, s + 1)]);
+        }
+    }
+    (positions, triangles)
+}
+
+#[test]
+fn a_slide_no_registration_can_see_is_flagged_and_a_seen_motion_is_not() {
+    // Rebuilt every frame and swinging: the prediction (the last frame's
+    // motion) errs every frame, across the tube, which the patch sees and
+    // corrects, and along it, which it cannot.
+    let shift = |i: usize| {
+        let swing = (std::f32::consts::TAU * i as f32 / 30.0).sin();
+        Vec3::new(0.04 * swing, 0.04 * swing, 0.0)
+    };
+    let frames: Vec<MeshFrame> = (0..60)
+        .map(|i| {
+            let (positions, triangles) = tube(100 + i % 7, 40 + i % 5, 0.013 * i as f32);
+            let moved = positions.iter().map(|&p| p + shift(i)).collect();
+            frame(moved, triangles, i, i as u64)
+        })
+        .collect();
+    let (positions0, _) = tube(100, 40, 0.0);
+    let (a, b) = (50 * 40, 50 * 40 + 20);
+    let run = track(
+        frames,
+        calibration(AnchorSpec::Vertex(a), AnchorSpec::Vertex(b)),
+    );
+    let keys = &run.joints[0].pairs[0];
+    let error = |i: usize, k: usize| {
+        let truth = positions0[[a, b][k] as usize] + shift(i);
+        keys[i].positions[k].distance(truth)
+    };
+    let mut flagged_far = 0;
+    let mut far = 0;
+    for (i, key) in keys.iter().enumerate() {
+        for k in 0..2 {
+            if error(i, k) > 0.01 {
+                far += 1;
+                flagged_far += usize::from(key.flagged[k]);
+            }
+        }
+    }
+    let last = keys.last().unwrap();
+    let last_errors = [error(keys.len() - 1, 0), error(keys.len() - 1, 1)];
+    assert!(
+        far > 0,
+        "the points were expected to slide: {last_errors:?}"
+    );
+    assert_eq!(
+        flagged_far, far,
+        "every point more than 1 cm off (1 % of the body) is flagged; last frame: errors {last_errors:?}, confidences {:?}",
+        last.confidences
+    );
+
+    // The lumpy body, moved rigidly and rebuilt every three frames: each
+    // registration sees every motion, and no point is flagged.
+    let run = track(
+        rigidly_moving_rebuilt_body(),
+        calibration(AnchorSpec::Vertex(1500), AnchorSpec::Vertex(3100)),
+    );
+    for key in &run.joints[0].pairs[0] {
+        assert_eq!(
+            key.flagged,
+            [false, false],
+            "frame {}: {:?}",
+            key.frame,
+            key.confidences
+        );
+    }
+}

@@ -67,9 +67,16 @@ pub struct TrackedPoint {
     pub snap_distance: f32,
     /// Where `current` lies on the current frame's mesh, once snapped.
     pub location: Option<SurfaceLocation>,
-    /// How sure the tracker is of `current`, 0 (lost) to 1 (certain).
+    /// How sure the tracker is of `current`, 0 (lost) to 1 (certain), from
+    /// what this frame's snap or registration saw; what the tracker weighs
+    /// the point by.
     pub confidence: f32,
-    /// Whether `current` is below the confidence threshold on this frame.
+    /// How sure the tracker is that `current` has not drifted along motions
+    /// no registration could see (a limb's slide along its axis), 0..1: 1
+    /// where nothing was blind, or where the method does not estimate it.
+    pub drift_confidence: f32,
+    /// Whether [`reported_confidence`](Self::reported_confidence) is below
+    /// the confidence threshold on this frame.
     pub flagged: bool,
 }
 
@@ -84,12 +91,20 @@ impl Default for TrackedPoint {
             snap_distance: 0.0,
             location: None,
             confidence: 1.0,
+            drift_confidence: 1.0,
             flagged: false,
         }
     }
 }
 
 impl TrackedPoint {
+    /// The confidence written out: the worse of [`confidence`](Self::confidence)
+    /// and [`drift_confidence`](Self::drift_confidence).
+    #[must_use]
+    pub fn reported_confidence(&self) -> f32 {
+        self.confidence.min(self.drift_confidence)
+    }
+
     /// a(t) = v(t) − v(t−1).
     #[must_use]
     pub fn acceleration(&self) -> Vec3 {

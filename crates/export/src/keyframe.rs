@@ -32,7 +32,7 @@ pub fn record_keyframes(
             time_s: clock.time_s,
             positions: [pair.a.current, pair.b.current],
             snap_distances: [pair.a.snap_distance, pair.b.snap_distance],
-            confidences: [pair.a.confidence, pair.b.confidence],
+            confidences: [pair.a.reported_confidence(), pair.b.reported_confidence()],
             flagged: [pair.a.flagged, pair.b.flagged],
         });
     }

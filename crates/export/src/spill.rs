@@ -158,7 +158,7 @@ impl KeyframeSpill {
                     time_s,
                     positions: [pair.a.current, pair.b.current],
                     snap_distances: [pair.a.snap_distance, pair.b.snap_distance],
-                    confidences: [pair.a.confidence, pair.b.confidence],
+                    confidences: [pair.a.reported_confidence(), pair.b.reported_confidence()],
                     flagged: [pair.a.flagged, pair.b.flagged],
                 },
                 [false; 2],

@@ -67,6 +67,11 @@ pub struct IcpFit {
     /// Smallest over largest eigenvalue of the (lever-scaled) normal
     /// equations: 0 for a patch that cannot see some motion at all.
     pub condition: f64,
+    /// How much of the fit's least-seen motion was left to the damping,
+    /// 0..1: the damping's weight over the data's plus the damping's in that
+    /// direction. Near 1, the patch could not see that motion (a cylinder's
+    /// slide along its axis) and the fit kept its guess there.
+    pub unseen: f32,
 }
 
 impl IcpFit {
@@ -78,6 +83,7 @@ impl IcpFit {
             residual: f32::INFINITY,
             inlier_share: 0.0,
             condition: 0.0,
+            unseen: 1.0,
         }
     }
 }
@@ -107,7 +113,7 @@ pub fn fit_patch(
         1.0
     };
     let mut gate = settings.initial_gate.max(settings.final_gate);
-    let mut last_normal_equations: Option<[[f64; 6]; 6]> = None;
+    let mut last_normal_equations: Option<([[f64; 6]; 6], f64)> = None;
     // Each source point moves little from one iteration to the next: the
     // surface piece it matched last bounds the search for its next match.
     let mut hints: Vec<Option<u32>> = vec![None; source.len()];
@@ -147,8 +153,8 @@ pub fn fit_patch(
             break;
         }
         // The condition reported is the last iteration's: decomposed once, after the loop.
-        last_normal_equations = Some(h);
         let lambda = settings.damping * weight_sum;
+        last_normal_equations = Some((h, lambda));
         for i in 0..6 {
             h[i][i] += lambda;
             g[i] -= lambda * total[i];
@@ -176,13 +182,22 @@ pub fn fit_patch(
     if !motion.is_finite() {
         return IcpFit::none();
     }
-    let condition = last_normal_equations.map_or(0.0, |h| {
+    let (condition, unseen) = last_normal_equations.map_or((0.0, 1.0), |(h, lambda)| {
         let e = SymmetricEigen::new(&h);
-        if e.values[5] > 0.0 {
-            (e.values[0] / e.values[5]).max(0.0)
+        let weakest = e.values[0].max(0.0);
+        let condition = if e.values[5] > 0.0 {
+            weakest / e.values[5]
         } else {
             0.0
-        }
+        };
+        let unseen = if lambda > 0.0 {
+            lambda / (weakest + lambda)
+        } else if weakest > 0.0 {
+            0.0
+        } else {
+            1.0
+        };
+        (condition, unseen as f32)
     });
     // Score the final pose with the final gate.
     let (mut inliers, mut sum) = (0usize, 0.0f64);
@@ -206,6 +221,7 @@ pub fn fit_patch(
         },
         inlier_share: inliers as f32 / source.len() as f32,
         condition,
+        unseen,
     }
 }
 
@@ -213,11 +229,13 @@ pub fn fit_patch(
 mod tests {
     use super::*;
 
-    /// An analytic target: the plane z = 0, or the cylinder x² + y² = r².
+    /// An analytic target: the plane z = 0, the cylinder x² + y² = r², the
+    /// sphere |p| = r, or the corner of the positive octant (its three faces).
     enum Shape {
         Plane,
         Cylinder(f32),
         Sphere(f32),
+        Corner,
     }
 
     impl IcpTarget for Shape {
@@ -231,6 +249,19 @@ mod tests {
                 Shape::Sphere(r) => {
                     let n = p.normalize_or_zero();
                     (n * *r, n)
+                }
+                Shape::Corner => {
+                    let on_face = |axis: usize| {
+                        let mut q = p.max(Vec3::ZERO);
+                        q[axis] = 0.0;
+                        let mut n = Vec3::ZERO;
+                        n[axis] = 1.0;
+                        (q, n)
+                    };
+                    [0, 1, 2]
+                        .map(on_face)
+                        .into_iter()
+                        .min_by(|a, b| a.0.distance(p).total_cmp(&b.0.distance(p)))?
                 }
             };
             (q.distance(p) <= max).then_some((q, n))
@@ -251,7 +282,7 @@ mod tests {
     /// A patch of the shape around `centre`, displaced by `offset`.
     fn patch(shape: &Shape, centre: Vec3, offset: RigidMotion) -> Vec<(Vec3, Vec3)> {
         let mut out = Vec::new();
-        for i in -5..=5 {
+        for i in -5i32..=5 {
             for j in -5..=5 {
                 let (u, v) = (i as f32 * 0.01, j as f32 * 0.01);
                 let (p, n) = match shape {
@@ -264,6 +295,15 @@ mod tests {
                     Shape::Sphere(r) => {
                         let n = Vec3::new(u, v, 1.0).normalize();
                         (n * *r, n)
+                    }
+                    Shape::Corner => {
+                        // The grid folded onto the three faces, a third each.
+                        let (u, v) = (u.abs() + 0.005, v.abs() + 0.005);
+                        match (i + j).rem_euclid(3) {
+                            0 => (Vec3::new(0.0, u, v), Vec3::X),
+                            1 => (Vec3::new(u, 0.0, v), Vec3::Y),
+                            _ => (Vec3::new(u, v, 0.0), Vec3::Z),
+                        }
                     }
                 };
                 out.push((offset.apply(p), offset.rotate(n)));
@@ -304,6 +344,7 @@ mod tests {
         // No in-plane slide: the data cannot see it and the damping holds the guess.
         assert!(moved.truncate().length() < 1e-6, "{moved}");
         assert!(fit.condition < 1e-6, "{}", fit.condition);
+        assert!(fit.unseen > 0.99, "{}", fit.unseen);
         assert!(fit.motion.is_finite());
     }
 
@@ -321,6 +362,27 @@ mod tests {
         assert!((end.x - 0.04).abs() < 2e-4, "{end}");
         assert!(end.z.abs() < 1e-6, "axial slide {end}");
         assert!(fit.condition < 1e-3);
+        assert!(fit.unseen > 0.99, "{}", fit.unseen);
+    }
+
+    #[test]
+    fn a_corner_sees_every_motion_and_says_so() {
+        let shape = Shape::Corner;
+        let offset = RigidMotion::about(
+            DVec3::ZERO,
+            DQuat::from_rotation_z(0.02),
+            DVec3::new(0.002, -0.003, 0.001),
+        );
+        let source = patch(&shape, Vec3::ZERO, offset);
+        let centre = offset.apply(Vec3::ZERO);
+        let fit = fit_patch(&source, centre, &shape, &settings());
+        assert!(fit.motion.apply(centre).length() < 2e-4, "{fit:?}");
+        assert!(fit.unseen < 0.01, "{fit:?}");
+        // The same patch on a sphere cannot see it slide over it.
+        let sphere = Shape::Sphere(0.1);
+        let on_sphere = patch(&sphere, Vec3::ZERO, RigidMotion::IDENTITY);
+        let fit = fit_patch(&on_sphere, Vec3::Z * 0.1, &sphere, &settings());
+        assert!(fit.unseen > 0.99, "{fit:?}");
     }
 
     #[test]
@@ -335,5 +397,6 @@ mod tests {
         let fit = fit_patch(&flipped, Vec3::ZERO, &Shape::Plane, &settings());
         assert_eq!(fit.motion, RigidMotion::IDENTITY);
         assert_eq!(fit.inlier_share, 0.0);
+        assert_eq!(fit.unseen, 1.0);
     }
 }

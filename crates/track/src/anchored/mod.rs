@@ -21,7 +21,8 @@
 //!   rode off with another body part; it is put back beside its partner
 //!   and flagged.
 //! - Every carried point gets a confidence from its snap distance,
-//!   registration residual, inlier share and normal agreement.
+//!   registration residual, inlier share, normal agreement and how far it
+//!   may have drifted where its registrations were blind ([`UnseenDrift`]).
 
 mod confidence;
 mod history;
@@ -30,8 +31,9 @@ mod icp;
 mod snap;
 mod surface;
 mod transfer;
+mod unseen;
 
-pub use confidence::{ConfidenceScale, falloff, transfer_confidence};
+pub use confidence::{ConfidenceScale, drift_confidence, falloff, transfer_confidence};
 pub use history::{
     HISTORY_FRAMES, MeshHistory, PrepareAdjacency, PreparedAdjacency, VertexAdjacency,
 };
@@ -43,3 +45,4 @@ pub use transfer::{
     OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred, carry_with,
     transfer_point, transfer_with_references,
 };
+pub use unseen::UnseenDrift;

@@ -13,7 +13,7 @@ use voltrack_spatial::{
     IndexRefit, IndexState, SnapError, SurfaceIndex, SurfaceQuery, resolve_anchor,
 };
 
-use super::confidence::{ConfidenceScale, transfer_confidence};
+use super::confidence::{ConfidenceScale, drift_confidence, transfer_confidence};
 use super::history::{MeshHistory, PrepareAdjacency, VertexAdjacency};
 use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
@@ -127,6 +127,12 @@ fn keep_width(
     {
         // Say that it was rescued: no better than half confident.
         moved.fit.inlier_share = moved.fit.inlier_share.min(0.35);
+        // Carried by its partner's motion, it shares its partner's blind spots.
+        moved.unseen = if good.unseen.spread() >= bad.unseen.spread() {
+            good.unseen
+        } else {
+            bad.unseen
+        };
         *bad = moved;
     }
 }
@@ -207,6 +213,7 @@ pub fn anchored_snap(
                 state.references.remove(&(entity, side));
                 point.snap_distance = snapped.distance;
                 point.confidence = 1.0;
+                point.drift_confidence = 1.0;
                 point.flagged = false;
                 continue;
             }
@@ -299,9 +306,11 @@ pub fn anchored_snap(
                 keep_width([a, b], width, &surface, &transfer, &scale);
                 // A point re-carried by its partner left its latest
                 // reference; its origin still says where it belongs.
+                let drifts = [a.unseen, b.unseen];
                 for (slot, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
                     if moved && let Some(r) = &mut references[slot] {
                         r.recent = None;
+                        r.unseen = drifts[slot + 1 - k];
                     }
                 }
             }
@@ -320,6 +329,7 @@ pub fn anchored_snap(
                     set(point, moved.point, Some(moved.location), t);
                     point.snap_distance = moved.snap_distance;
                     point.confidence = transfer_confidence(&moved, &scale);
+                    point.drift_confidence = drift_confidence(&moved, &scale);
                     state.last_motion.insert((job.pair, job.side), moved.motion);
                 }
                 None => {
@@ -359,7 +369,7 @@ pub fn anchored_snap(
                     .edges
                     .insert((entity, side), triangle_edges(mesh, location));
             }
-            point.flagged = point.confidence < threshold;
+            point.flagged = point.reported_confidence() < threshold;
             let velocity = if t == 0 {
                 Vec3::ZERO
             } else {
@@ -484,20 +494,27 @@ fn hold_pairs(
             continue;
         };
         let confidence = pair.get(kept).confidence.min(HELD_CONFIDENCE);
+        let drift_confidence = pair.get(kept).drift_confidence;
         let point = pair.get_mut(lost);
         point.current = snap.point;
         point.location = Some(snap.location);
         point.snap_distance = snap.distance;
         point.confidence = confidence;
+        point.drift_confidence = drift_confidence;
         // The offset as turned, not as snapped: a snap's error must not feed
         // the next frame's offset.
         shape.set_offset_towards(lost, offset);
         if let Some(motion) = state.last_motion.get(&(entity, kept)).copied() {
             state.last_motion.insert((entity, lost), motion);
         }
-        // Put back from its partner: its latest reference is no longer its own.
+        // Put back from its partner: its latest reference is no longer its
+        // own, and it shares its partner's blind spots.
+        let unseen = state.references.get(&(entity, kept)).map(|r| r.unseen);
         if let Some(r) = state.references.get_mut(&(entity, lost)) {
             r.recent = None;
+            if let Some(unseen) = unseen {
+                r.unseen = unseen;
+            }
         }
         held.push((entity, lost));
     }

@@ -10,6 +10,7 @@ use voltrack_core::SurfaceLocation;
 use super::history::VertexAdjacency;
 use super::icp::{IcpFit, IcpSettings, fit_patch};
 use super::surface::{Surface, face_normal};
+use super::unseen::UnseenDrift;
 use crate::geometry::{RigidMotion, fit_rigid};
 use voltrack_spatial::SurfaceQuery;
 
@@ -92,6 +93,9 @@ pub struct Transferred {
     pub start: Vec3,
     /// Its surface normal there.
     pub start_normal: Vec3,
+    /// How far the point may have drifted along motions its registrations
+    /// could not see, since the calibration placed it.
+    pub unseen: UnseenDrift,
 }
 
 /// Carries a point from `start` (normal `start_normal`) with `motion` and
@@ -123,6 +127,7 @@ pub fn carry_with(
         fit,
         start,
         start_normal,
+        unseen: UnseenDrift::default(),
     })
 }
 
@@ -306,30 +311,36 @@ fn transfer_sampled(
         };
         (points, normals, icp)
     });
-    let mut best: Option<(RigidMotion, IcpFit)> = None;
-    for prediction in &predictions {
-        let prediction = match &coarse {
+    // Each candidate: the motion, the small patch's fit, and the unseen step
+    // (see `UnseenDrift`): how far the fits moved the point off the raw
+    // prediction, times the share of the motion neither patch could see.
+    let mut best: Option<(RigidMotion, IcpFit, f32)> = None;
+    for raw in &predictions {
+        let (prediction, coarse_unseen) = match &coarse {
             Some((points, normals, icp)) => {
-                let (motion, fit) = register(points, normals, icp, prediction);
+                let (motion, fit) = register(points, normals, icp, raw);
                 if fit.inlier_share >= 0.5 {
-                    motion
+                    (motion, fit.unseen)
                 } else {
-                    *prediction
+                    (*raw, 1.0)
                 }
             }
-            None => *prediction,
+            None => (*raw, 1.0),
         };
         let (motion, fit) = register(&now, &normals, &settings.icp, &prediction);
+        let correction = motion.apply(start).distance(raw.apply(start));
+        let step = correction * fit.unseen.min(coarse_unseen);
         let good = fit.inlier_share >= 0.5;
-        if best.is_none_or(|(_, b)| fit.inlier_share > b.inlier_share) {
-            best = Some((motion, fit));
+        if best.is_none_or(|(_, b, _)| fit.inlier_share > b.inlier_share) {
+            best = Some((motion, fit, step));
         }
         if good {
             break;
         }
     }
-    let (motion, fit) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none()));
-    let carried = carry_with(motion, start, n1, fit, surface, settings)?;
+    let (motion, fit, step) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none(), 0.0));
+    let mut carried = carry_with(motion, start, n1, fit, surface, settings)?;
+    carried.unseen = UnseenDrift::step(step);
     let kept: Vec<usize> = (0..now.len())
         .filter(|&i| normals[i] != Vec3::ZERO)
         .collect();
@@ -364,6 +375,8 @@ pub struct PatchReference {
     /// registration that placed the point), so the patch rides the surface
     /// within a topology segment as the point does.
     anchors: Vec<Option<SurfaceLocation>>,
+    /// The point's unseen drift on the reference frame.
+    unseen: UnseenDrift,
 }
 
 impl PatchReference {
@@ -373,6 +386,7 @@ impl PatchReference {
         normals: Vec<Vec3>,
         point: Vec3,
         normal: Vec3,
+        unseen: UnseenDrift,
         motion: &RigidMotion,
         surface: &Surface<'_>,
         settings: &TransferSettings,
@@ -392,6 +406,7 @@ impl PatchReference {
             point,
             normal,
             anchors,
+            unseen,
         }
     }
 
@@ -407,6 +422,7 @@ impl PatchReference {
             self.normals.clone(),
             self.point,
             self.normal,
+            self.unseen,
             motion,
             surface,
             settings,
@@ -437,12 +453,18 @@ impl PatchReference {
 /// when the body comes back to a shape like its first (a gait cycle, a part
 /// at rest), and then takes the point back to within one registration of
 /// where it started.
+///
+/// They also keep the point's [`UnseenDrift`]: each transfer adds its step,
+/// and a reference that fits takes the point back to the drift it had on
+/// the reference's frame, in the share of the motion its own fit saw.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PatchReferences {
     /// The first reference, kept for the whole take.
     pub origin: Option<PatchReference>,
     /// The latest reference, while the origin does not fit; `None` while it does.
     pub recent: Option<PatchReference>,
+    /// The point's unseen drift now: none where the calibration placed it.
+    pub unseen: UnseenDrift,
 }
 
 /// How much worse than the registration from the last mesh a registration
@@ -531,17 +553,28 @@ pub fn transfer_with_references(
     surface: &Surface<'_>,
     settings: &TransferSettings,
 ) -> Option<(Transferred, PatchReferences)> {
-    let (chained, sample) = transfer_sampled(old, location, last_motion, surface, settings)?;
+    let (mut chained, sample) = transfer_sampled(old, location, last_motion, surface, settings)?;
+    let before = references.unseen;
+    let chained_drift = before.then(chained.unseen);
+    chained.unseen = chained_drift;
     let last_patch = || {
         PatchReference::anchored(
             sample.points.clone(),
             sample.normals.clone(),
             chained.start,
             chained.start_normal,
+            before,
             &chained.motion,
             surface,
             settings,
         )
+    };
+    // A reference's fit takes the point back to where the reference had it
+    // in what it saw; where it was blind, the chained guess it started from stands.
+    let through = |mut carried: Transferred, reference: &PatchReference| {
+        let drift = chained_drift.towards(reference.unseen, 1.0 - carried.fit.unseen);
+        carried.unseen = drift;
+        (carried, drift)
     };
     let Some(origin) = &references.origin else {
         // No origin yet: the first transfer, where the last mesh's patch is
@@ -550,6 +583,7 @@ pub fn transfer_with_references(
         let next = PatchReferences {
             origin: Some(last_patch()),
             recent: None,
+            unseen: chained_drift,
         };
         return Some((chained, next));
     };
@@ -558,6 +592,7 @@ pub fn transfer_with_references(
         && let Some(Registered::Taken(carried, motion)) =
             register_reference(recent, &chained, old, surface, settings)
     {
+        let (carried, unseen) = through(carried, recent);
         let recent = recent.reanchored(&motion, surface, settings);
         let origin = origin
             .motion_to(old.frames[0], old.triangles)
@@ -565,25 +600,33 @@ pub fn transfer_with_references(
         let next = PatchReferences {
             origin,
             recent: Some(recent),
+            unseen,
         };
         return Some((carried, next));
     }
-    let (carried, origin, recent) =
+    let ((carried, unseen), origin, recent) =
         match register_reference(origin, &chained, old, surface, settings) {
             Some(Registered::Taken(carried, motion)) => (
-                carried,
+                through(carried, origin),
                 Some(origin.reanchored(&motion, surface, settings)),
                 None,
             ),
             Some(Registered::Kept(motion)) => (
-                chained,
+                (chained, chained_drift),
                 Some(origin.reanchored(&motion, surface, settings)),
                 Some(last_patch()),
             ),
             // Too few of its anchors left on the last mesh to place it: lost.
-            None => (chained, None, Some(last_patch())),
+            None => ((chained, chained_drift), None, Some(last_patch())),
         };
-    Some((carried, PatchReferences { origin, recent }))
+    Some((
+        carried,
+        PatchReferences {
+            origin,
+            recent,
+            unseen,
+        },
+    ))
 }
 
 #[cfg(test)]

@@ -70,7 +70,10 @@ fn segment_frame(bone: Vec3, axis: Vec3) -> Option<Mat3> {
 struct Pose {
     midpoint: Vec3,
     axis: Vec3,
+    /// What the pair's points are weighed by.
     confidence: f32,
+    /// What they report (with their drift confidence).
+    reported: f32,
 }
 
 /// The Centroid stage of the anchored method: the frame-0 offset carried in the segment frame.
@@ -95,12 +98,16 @@ pub fn offset_centroid(
     let mut parent_of: HashMap<Entity, Entity> = HashMap::new();
     let mut child_of: HashMap<Entity, (usize, Entity)> = HashMap::new();
     for (entity, joint, members, parent, _) in &joints {
-        let (mut sum, mut axis, mut count, mut confidence) = (Vec3::ZERO, Vec3::ZERO, 0.0, 1.0f32);
+        let (mut sum, mut axis, mut count) = (Vec3::ZERO, Vec3::ZERO, 0.0);
+        let (mut confidence, mut reported) = (1.0f32, 1.0f32);
         for pair in members.pairs().iter().filter_map(|&e| pairs.get(e).ok()) {
             sum += pair.midpoint();
             axis += pair.b.current - pair.a.current;
             count += 1.0;
             confidence = confidence.min(pair.a.confidence).min(pair.b.confidence);
+            reported = reported
+                .min(pair.a.reported_confidence())
+                .min(pair.b.reported_confidence());
         }
         if count == 0.0 {
             continue;
@@ -111,6 +118,7 @@ pub fn offset_centroid(
                 midpoint: sum / count,
                 axis,
                 confidence,
+                reported,
             },
         );
         if let Some(ParentJoint(p)) = parent {
@@ -184,7 +192,7 @@ pub fn offset_centroid(
                     falloff(disagreement / (DISAGREEMENT_TOLERANCE * b.0))
                 });
                 positions.insert(entity, (mean, pose_rotation));
-                pose_confidence.insert(entity, pose.confidence.max(confidence).min(agreement));
+                pose_confidence.insert(entity, pose.reported.max(confidence).min(agreement));
             }
             None => {
                 positions.insert(
@@ -212,7 +220,7 @@ pub fn offset_centroid(
         let mut confidence = pose_confidence
             .get(&entity)
             .copied()
-            .unwrap_or(pose.confidence);
+            .unwrap_or(pose.reported);
         if let (Some(length0), Some(parent)) = (
             references.get(&entity).and_then(|r| r.bone_length),
             parent_of.get(&entity),

@@ -67,10 +67,9 @@ pub struct IcpFit {
     /// Smallest over largest eigenvalue of the (lever-scaled) normal
     /// equations: 0 for a patch that cannot see some motion at all.
     pub condition: f64,
-    /// How much of the fit's least-seen motion was left to the damping,
-    /// 0..1: the damping's weight over the data's plus the damping's in that
-    /// direction. Near 1, the patch could not see that motion (a cylinder's
-    /// slide along its axis) and the fit kept its guess there.
+    /// How much of the patch's least-seen motion the damping decides, 0..1
+    /// (see [`patch_unseen`]). Near 1, the patch cannot see that motion (a
+    /// cylinder's slide along its axis) and the fit kept its guess there.
     pub unseen: f32,
 }
 
@@ -113,7 +112,7 @@ pub fn fit_patch(
         1.0
     };
     let mut gate = settings.initial_gate.max(settings.final_gate);
-    let mut last_normal_equations: Option<([[f64; 6]; 6], f64)> = None;
+    let mut last_normal_equations: Option<[[f64; 6]; 6]> = None;
     // Each source point moves little from one iteration to the next: the
     // surface piece it matched last bounds the search for its next match.
     let mut hints: Vec<Option<u32>> = vec![None; source.len()];
@@ -153,8 +152,8 @@ pub fn fit_patch(
             break;
         }
         // The condition reported is the last iteration's: decomposed once, after the loop.
+        last_normal_equations = Some(h);
         let lambda = settings.damping * weight_sum;
-        last_normal_equations = Some((h, lambda));
         for i in 0..6 {
             h[i][i] += lambda;
             g[i] -= lambda * total[i];
@@ -182,23 +181,15 @@ pub fn fit_patch(
     if !motion.is_finite() {
         return IcpFit::none();
     }
-    let (condition, unseen) = last_normal_equations.map_or((0.0, 1.0), |(h, lambda)| {
+    let condition = last_normal_equations.map_or(0.0, |h| {
         let e = SymmetricEigen::new(&h);
-        let weakest = e.values[0].max(0.0);
-        let condition = if e.values[5] > 0.0 {
-            weakest / e.values[5]
+        if e.values[5] > 0.0 {
+            (e.values[0] / e.values[5]).max(0.0)
         } else {
             0.0
-        };
-        let unseen = if lambda > 0.0 {
-            lambda / (weakest + lambda)
-        } else if weakest > 0.0 {
-            0.0
-        } else {
-            1.0
-        };
-        (condition, unseen as f32)
+        }
     });
+    let unseen = patch_unseen(source, centre, settings.lever, settings.damping);
     // Score the final pose with the final gate.
     let (mut inliers, mut sum) = (0usize, 0.0f64);
     for (&(s, n_s), hint) in source.iter().zip(&mut hints) {
@@ -223,6 +214,56 @@ pub fn fit_patch(
         condition,
         unseen,
     }
+}
+
+/// Radius over which [`patch_unseen`] averages normals, as a share of the
+/// lever (about the patch radius): a few triangles across, so that the
+/// vertex noise of a reconstruction averages out and the limb's shape stays.
+const SMOOTHING_SHARE: f32 = 0.35;
+
+/// How much of a patch's least-seen rigid motion (about `centre`) damping of
+/// weight `damping` per point decides, 0..1: `λ / (μ + λ)` for the smallest
+/// eigenvalue `μ` of the point-to-plane normal equations and the damping's
+/// `λ`. A plane, a cylinder or a sphere give 1 (they cannot see sliding
+/// over themselves); a corner gives about 0.
+///
+/// The normals are first averaged over [`SMOOTHING_SHARE`] of `lever`:
+/// vertex noise scatters a cylinder's normals, which then seem to see along
+/// its axis. (With the fit's own normals, 2 mm of noise took a limb's
+/// share from 0.95 to 0.3, and a point that slid 300 mm stayed confident.)
+#[must_use]
+pub fn patch_unseen(source: &[(Vec3, Vec3)], centre: Vec3, lever: f32, damping: f64) -> f32 {
+    let lever_f64 = f64::from(lever.max(1e-9));
+    let radius2 = (SMOOTHING_SHARE * lever).powi(2);
+    let c = centre.as_dvec3();
+    let mut h = [[0.0f64; 6]; 6];
+    let mut count = 0.0;
+    for &(p, _) in source {
+        let n = source
+            .iter()
+            .filter(|(q, _)| q.distance_squared(p) <= radius2)
+            .map(|&(_, n)| n)
+            .sum::<Vec3>()
+            .normalize_or_zero()
+            .as_dvec3();
+        if n == DVec3::ZERO {
+            continue;
+        }
+        let arm = (p.as_dvec3() - c).cross(n) / lever_f64;
+        let row = [arm.x, arm.y, arm.z, n.x, n.y, n.z];
+        for i in 0..6 {
+            for j in 0..6 {
+                h[i][j] += row[i] * row[j];
+            }
+        }
+        count += 1.0;
+    }
+    let lambda = damping * count;
+    if count == 0.0 || lambda <= 0.0 {
+        return if count == 0.0 { 1.0 } else { 0.0 };
+    }
+    let weakest = SymmetricEigen::new(&h).values[0].max(0.0);
+    (lambda / (weakest + lambda)) as f32
 }
 
 #[cfg(test)]
@@ -377,12 +418,47 @@ mod tests {
         let centre = offset.apply(Vec3::ZERO);
         let fit = fit_patch(&source, centre, &shape, &settings());
         assert!(fit.motion.apply(centre).length() < 2e-4, "{fit:?}");
-        assert!(fit.unseen < 0.01, "{fit:?}");
+        assert!(fit.unseen < 0.1, "{fit:?}");
         // The same patch on a sphere cannot see it slide over it.
         let sphere = Shape::Sphere(0.1);
         let on_sphere = patch(&sphere, Vec3::ZERO, RigidMotion::IDENTITY);
         let fit = fit_patch(&on_sphere, Vec3::Z * 0.1, &sphere, &settings());
         assert!(fit.unseen > 0.99, "{fit:?}");
+    }
+
+    #[test]
+    fn noise_on_a_cylinder_does_not_make_it_seem_to_see_along_its_axis() {
+        let shape = Shape::Cylinder(0.04);
+        let start = Vec3::new(0.04, 0.0, 0.0);
+        let clean = patch(&shape, Vec3::ZERO, RigidMotion::IDENTITY);
+        // Normals tilted at random by about 0.2 rad: 2 mm of vertex noise on 1 cm facets.
+        let mut state = 7u32;
+        let mut jitter = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        let noisy: Vec<(Vec3, Vec3)> = clean
+            .iter()
+            .map(|&(p, n)| {
+                (
+                    p,
+                    (n + Vec3::new(jitter(), jitter(), jitter()) * 0.4).normalize(),
+                )
+            })
+            .collect();
+        let damping = 0.02;
+        let raw_share = {
+            // What the unsmoothed normals claim: a smoothing radius too small to reach a neighbour.
+            let lonely: Vec<(Vec3, Vec3)> = noisy.clone();
+            patch_unseen(&lonely, start, 1e-4, damping)
+        };
+        let smoothed = patch_unseen(&noisy, start, 0.05, damping);
+        assert!(smoothed > 0.8, "smoothed {smoothed}, raw {raw_share}");
+        assert!(raw_share < smoothed, "smoothed {smoothed}, raw {raw_share}");
+        // A corner stays seen after smoothing.
+        let corner = patch(&Shape::Corner, Vec3::ZERO, RigidMotion::IDENTITY);
+        let seen = patch_unseen(&corner, Vec3::ZERO, 0.05, damping);
+        assert!(seen < 0.6, "corner {seen}, cylinder {smoothed}");
     }
 
     #[test]

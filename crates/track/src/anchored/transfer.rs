@@ -340,7 +340,9 @@ fn transfer_sampled(
     }
     let (motion, fit, step) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none(), 0.0));
     let mut carried = carry_with(motion, start, n1, fit, surface, settings)?;
-    carried.unseen = UnseenDrift::step(step);
+    // Without per-vertex history the prediction is the last transfer's
+    // motion, and its error where the fit is blind repeats.
+    carried.unseen = UnseenDrift::step(step, linear.is_none());
     let kept: Vec<usize> = (0..now.len())
         .filter(|&i| normals[i] != Vec3::ZERO)
         .collect();

@@ -3,35 +3,51 @@
 //!
 //! A limb is nearly a cylinder: a patch on it cannot see sliding along it or
 //! turning about it, and there each fit keeps its prediction, whose error
-//! then stands. That error is not observed, but its size is: the fit
-//! corrects the prediction where it can see, and the prediction erred about
-//! as much where it could not. Each transfer's step is the length of that
-//! correction, scaled by the fit's [`unseen`](super::IcpFit::unseen) share.
+//! then stands. That error is not observed, but its size is: the fits
+//! correct the prediction where they can see, and the prediction erred about
+//! as much where they could not. Each transfer's step is the length of that
+//! correction, scaled by the patch's [`unseen`](super::IcpFit::unseen) share.
 //!
-//! The steps add up as lengths, not as a random walk: a prediction that lags
-//! a moving limb errs the same way at every rebuild, and the corrections,
-//! which lie in the directions the fit saw, say nothing of the sign of the
-//! error where it was blind. (Summed as vectors, or as a random walk, the
-//! estimate stayed at a few millimetres on a limb rebuilt every frame whose
-//! points had slid 60 mm.)
+//! How steps add up depends on where the prediction came from. Predicted
+//! from the patch's own per-vertex motion over the old segment, each
+//! rebuild's error is its own, and the steps add as a random walk. Predicted
+//! from the last transfer's motion (a rebuild every frame), the error where
+//! the fit was blind is carried into the next prediction and repeats: those
+//! steps add up as lengths. (Summed as a random walk there, the estimate
+//! stayed at a few millimetres on a limb rebuilt every frame whose points had
+//! slid 60 mm; summed as lengths everywhere, it flagged three quarters of
+//! the frames of takes rebuilt every five frames whose points were within
+//! 10 mm.)
 
 /// A point's accumulated unseen steps since the calibration placed it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct UnseenDrift {
-    /// The steps' summed lengths, mesh units.
-    length: f32,
+    /// Summed lengths of the steps that repeat, mesh units.
+    repeated: f32,
+    /// Summed squared lengths of the independent ones.
+    independent: f32,
 }
 
 impl UnseenDrift {
-    /// One step of `length` mesh units.
+    /// One step of `length` mesh units; `repeats` when its error is carried
+    /// into the next prediction.
     #[must_use]
-    pub fn step(length: f32) -> Self {
-        Self {
-            length: if length.is_finite() {
-                length.max(0.0)
-            } else {
-                0.0
-            },
+    pub fn step(length: f32, repeats: bool) -> Self {
+        let length = if length.is_finite() {
+            length.max(0.0)
+        } else {
+            0.0
+        };
+        if repeats {
+            Self {
+                repeated: length,
+                independent: 0.0,
+            }
+        } else {
+            Self {
+                repeated: 0.0,
+                independent: length * length,
+            }
         }
     }
 
@@ -39,7 +55,8 @@ impl UnseenDrift {
     #[must_use]
     pub fn then(self, later: Self) -> Self {
         Self {
-            length: self.length + later.length,
+            repeated: self.repeated + later.repeated,
+            independent: self.independent + later.independent,
         }
     }
 
@@ -53,14 +70,15 @@ impl UnseenDrift {
             0.0
         };
         Self {
-            length: self.length * (1.0 - seen) + reference.length * seen,
+            repeated: self.repeated * (1.0 - seen) + reference.repeated * seen,
+            independent: self.independent * (1.0 - seen) + reference.independent * seen,
         }
     }
 
     /// How far the point may have drifted, mesh units.
     #[must_use]
     pub fn spread(&self) -> f32 {
-        self.length
+        self.repeated + self.independent.max(0.0).sqrt()
     }
 }
 
@@ -69,21 +87,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn steps_add_up() {
-        let mut drift = UnseenDrift::default();
+    fn repeated_steps_add_up_and_independent_ones_walk() {
+        let (mut repeated, mut independent) = (UnseenDrift::default(), UnseenDrift::default());
         for _ in 0..100 {
-            drift = drift.then(UnseenDrift::step(0.001));
+            repeated = repeated.then(UnseenDrift::step(0.001, true));
+            independent = independent.then(UnseenDrift::step(0.001, false));
         }
-        assert!((drift.spread() - 0.1).abs() < 1e-5, "{}", drift.spread());
+        assert!(
+            (repeated.spread() - 0.1).abs() < 1e-5,
+            "{}",
+            repeated.spread()
+        );
+        assert!(
+            (independent.spread() - 0.01).abs() < 1e-5,
+            "{}",
+            independent.spread()
+        );
         // Nothing that is not a length counts.
-        assert_eq!(UnseenDrift::step(f32::NAN).spread(), 0.0);
-        assert_eq!(UnseenDrift::step(-1.0).spread(), 0.0);
+        assert_eq!(UnseenDrift::step(f32::NAN, true).spread(), 0.0);
+        assert_eq!(UnseenDrift::step(-1.0, false).spread(), 0.0);
     }
 
     #[test]
     fn a_fit_that_saw_everything_takes_the_point_back_to_its_reference() {
-        let drifted = UnseenDrift::step(0.02);
-        let reference = UnseenDrift::step(0.001);
+        let drifted = UnseenDrift::step(0.02, true);
+        let reference = UnseenDrift::step(0.001, true);
         assert_eq!(drifted.towards(reference, 1.0), reference);
         assert_eq!(drifted.towards(reference, 0.0), drifted);
         let half = drifted.towards(reference, 0.5).spread();

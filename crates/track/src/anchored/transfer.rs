@@ -483,7 +483,7 @@ const REFERENCE_RESIDUAL_RATIO: f32 = 1.2;
 /// references kept are anchored again).
 enum Registered {
     /// It fits and agrees: the point carried through it, and its registered motion.
-    Taken(Transferred, RigidMotion),
+    Taken(Box<Transferred>, RigidMotion),
     /// It does not: where the last mesh's registration puts it.
     Kept(RigidMotion),
 }
@@ -533,7 +533,7 @@ fn register_reference(
                 settings,
             )
         {
-            return Some(Registered::Taken(carried, total));
+            return Some(Registered::Taken(Box::new(carried), total));
         }
     }
     Some(Registered::Kept(guess))
@@ -594,7 +594,7 @@ pub fn transfer_with_references(
         && let Some(Registered::Taken(carried, motion)) =
             register_reference(recent, &chained, old, surface, settings)
     {
-        let (carried, unseen) = through(carried, recent);
+        let (carried, unseen) = through(*carried, recent);
         let recent = recent.reanchored(&motion, surface, settings);
         let origin = origin
             .motion_to(old.frames[0], old.triangles)
@@ -609,7 +609,7 @@ pub fn transfer_with_references(
     let ((carried, unseen), origin, recent) =
         match register_reference(origin, &chained, old, surface, settings) {
             Some(Registered::Taken(carried, motion)) => (
-                through(carried, origin),
+                through(*carried, origin),
                 Some(origin.reanchored(&motion, surface, settings)),
                 None,
             ),

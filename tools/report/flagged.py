@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """How honest the flags of an accuracy report's default-method results are.
 
-For every case of a report folder: the share of joint-frames flagged
-(`flag = 1` in `joints.csv`), and of the joint-frames further than a bound
-from the true centre, the share flagged. A tracker that says how sure it is
-flags the far ones; the near ones it should leave alone.
+For every case of a report folder, for the joint centres (`joints.csv`) and
+for the tracked surface points (`points.csv`): the share of frames flagged
+(`flag = 1`), and of the frames further than a bound from the truth, the
+share flagged. A tracker that says how sure it is flags the far ones; the
+near ones it should leave alone.
 
     cargo run --release -- report            # writes target/accuracy-report/
     python3 tools/report/flagged.py [REPORT_DIR] [BOUND_MM] [METHOD]
@@ -25,18 +26,14 @@ def position(row):
     return (float(row["x"]), float(row["y"]), float(row["z"]))
 
 
-print(f"{'case':40} {'joint-frames':>12} {'flagged':>8} {f'> {bound_mm:g} mm':>10} {'of those flagged':>17}")
-for case in sorted(os.listdir(os.path.join(report, "truth"))):
-    result = os.path.join(report, "results", f"{case}_{method}", "joints.csv")
-    truth_file = os.path.join(report, "truth", case, "truth", "joints.csv")
-    if not (os.path.exists(result) and os.path.exists(truth_file)):
-        continue
+def honesty(result_file, truth_file, keys):
+    """(frames, flagged, far, far and flagged) of one result file."""
     with open(truth_file, newline="") as f:
-        truth = {(r["frame"], r["joint"]): position(r) for r in csv.DictReader(f)}
+        truth = {tuple(r[k] for k in keys): position(r) for r in csv.DictReader(f)}
     frames = flagged = far = far_flagged = 0
-    with open(result, newline="") as f:
+    with open(result_file, newline="") as f:
         for row in csv.DictReader(f):
-            key = (row["frame"], row["joint"])
+            key = tuple(row[k] for k in keys)
             if key not in truth:
                 continue
             error_mm = 1000.0 * math.dist(truth[key], position(row))
@@ -46,5 +43,30 @@ for case in sorted(os.listdir(os.path.join(report, "truth"))):
             if error_mm > bound_mm:
                 far += 1
                 far_flagged += flag
-    share = lambda n, d: f"{100.0 * n / d:.1f} %" if d else "-"
-    print(f"{case:40} {frames:12} {share(flagged, frames):>8} {far:10} {share(far_flagged, far):>17}")
+    return frames, flagged, far, far_flagged
+
+
+def share(n, d):
+    return f"{100.0 * n / d:.1f} %" if d else "-"
+
+
+far_label = f"> {bound_mm:g} mm"
+print(
+    f"{'':40} {'joint-frames':>12} {'flagged':>8} {far_label:>9} {'of those flagged':>16}"
+    f"   {'point-frames':>12} {'flagged':>8} {far_label:>9} {'of those flagged':>16}"
+)
+for case in sorted(os.listdir(os.path.join(report, "truth"))):
+    result = os.path.join(report, "results", f"{case}_{method}")
+    truth = os.path.join(report, "truth", case, "truth")
+    columns = []
+    for kind, keys in (("joints", ("frame", "joint")), ("points", ("frame", "joint", "point"))):
+        result_file = os.path.join(result, f"{kind}.csv")
+        truth_file = os.path.join(truth, f"{kind}.csv")
+        if not (os.path.exists(result_file) and os.path.exists(truth_file)):
+            break
+        frames, flagged, far, far_flagged = honesty(result_file, truth_file, keys)
+        columns.append(
+            f"{frames:12} {share(flagged, frames):>8} {far:9} {share(far_flagged, far):>16}"
+        )
+    if len(columns) == 2:
+        print(f"{case:40} {columns[0]}   {columns[1]}")

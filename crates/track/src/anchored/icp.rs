@@ -447,11 +447,8 @@ mod tests {
             })
             .collect();
         let damping = 0.02;
-        let raw_share = {
-            // What the unsmoothed normals claim: a smoothing radius too small to reach a neighbour.
-            let lonely: Vec<(Vec3, Vec3)> = noisy.clone();
-            patch_unseen(&lonely, start, 1e-4, damping)
-        };
+        // What the unsmoothed normals claim: a smoothing radius too small to reach a neighbour.
+        let raw_share = patch_unseen(&noisy, start, 1e-4, damping);
         let smoothed = patch_unseen(&noisy, start, 0.05, damping);
         assert!(smoothed > 0.8, "smoothed {smoothed}, raw {raw_share}");
         assert!(raw_share < smoothed, "smoothed {smoothed}, raw {raw_share}");

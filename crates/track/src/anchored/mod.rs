@@ -21,8 +21,10 @@
 //!   rode off with another body part; it is put back beside its partner
 //!   and flagged.
 //! - Every carried point gets a confidence from its snap distance,
-//!   registration residual, inlier share, normal agreement and how far it
-//!   may have drifted where its registrations were blind ([`UnseenDrift`]).
+//!   registration residual, inlier share and normal agreement, which the
+//!   tracker weighs it by; and, apart from it, a drift confidence from how
+//!   far it may have drifted where its registrations were blind
+//!   ([`UnseenDrift`]), which is reported and flags but weighs nothing.
 
 mod confidence;
 mod history;

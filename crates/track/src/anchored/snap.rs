@@ -306,11 +306,13 @@ pub fn anchored_snap(
                 keep_width([a, b], width, &surface, &transfer, &scale);
                 // A point re-carried by its partner left its latest
                 // reference; its origin still says where it belongs.
-                let drifts = [a.unseen, b.unseen];
-                for (slot, moved) in [(k - 1, a.point != before[0]), (k, b.point != before[1])] {
+                for (slot, moved, unseen) in [
+                    (k - 1, a.point != before[0], a.unseen),
+                    (k, b.point != before[1], b.unseen),
+                ] {
                     if moved && let Some(r) = &mut references[slot] {
                         r.recent = None;
-                        r.unseen = drifts[slot + 1 - k];
+                        r.unseen = unseen;
                     }
                 }
             }

@@ -103,11 +103,7 @@ impl Surface<'_> {
 
 impl IcpTarget for Surface<'_> {
     fn closest_with_normal(&self, point: Vec3, max_distance: f32) -> Option<(Vec3, Vec3)> {
-        let hit = self
-            .index
-            .project_point_with_max_dist(point, max_distance)?;
-        let n = face_normal(&self.mesh.positions, &self.mesh.triangles, hit.triangle);
-        (n != Vec3::ZERO).then_some((hit.point, n))
+        self.closest_with_normal_near(point, max_distance, &mut None)
     }
 
     fn closest_with_normal_near(

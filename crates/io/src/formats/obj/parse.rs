@@ -28,6 +28,7 @@ use glam::Vec3;
 use super::ObjMesh;
 use crate::IoError;
 use crate::formats::lines::{byte, is_blank, line_end, scan_index, skip_blanks};
+use crate::formats::numbers::ssse3::Ssse3;
 use crate::formats::numbers::{parse_f32, parse_i64, scan_f32};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
@@ -173,6 +174,7 @@ fn parse_chunk(text: &[u8], base: Option<usize>) -> Chunk {
         },
         min_base: 0,
         polygon: Vec::new(),
+        ssse3: Ssse3::detect(),
     };
     let (lines, stop) = match parser.run() {
         Ok(lines) => (lines, None),
@@ -194,6 +196,8 @@ struct ChunkParser<'a> {
     min_base: usize,
     /// The general path's corners, kept to avoid an allocation per face.
     polygon: Vec<u32>,
+    /// Numbers are read 16 bytes at a time where the processor can.
+    ssse3: Option<Ssse3>,
 }
 
 impl ChunkParser<'_> {
@@ -209,7 +213,7 @@ impl ChunkParser<'_> {
                         let fast = if first == b'v' {
                             self.fast_vertex(i + 2)
                         } else {
-                            self.fast_face(i + 2)
+                            self.fast_triangle(i + 2).or_else(|| self.fast_face(i + 2))
                         };
                         match fast {
                             Some(next) => next,
@@ -232,19 +236,83 @@ impl ChunkParser<'_> {
     /// `x y z` at `i` in the plain form; the index past the line.
     #[inline(always)]
     fn fast_vertex(&mut self, i: usize) -> Option<usize> {
+        if let Some(ssse3) = self.ssse3 {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the token is only made where the processor has SSSE3.
+            #[allow(unsafe_code)]
+            return unsafe { self.fast_vertex_ssse3(ssse3, i) };
+            #[cfg(not(target_arch = "x86_64"))]
+            match ssse3 {}
+        }
+        self.fast_vertex_scalar(i)
+    }
+
+    #[inline(never)]
+    fn fast_vertex_scalar(&mut self, i: usize) -> Option<usize> {
+        self.vertex_with(i, scan_f32)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "ssse3")]
+    fn fast_vertex_ssse3(&mut self, ssse3: Ssse3, i: usize) -> Option<usize> {
+        use crate::formats::numbers::ssse3::scan_f32;
+        self.vertex_with(i, |t, j| scan_f32(ssse3, t, j))
+    }
+
+    /// [`Self::fast_vertex`] with `scan` reading each number.
+    #[inline(always)]
+    fn vertex_with(
+        &mut self,
+        i: usize,
+        scan: impl Fn(&[u8], usize) -> Option<(f32, usize)>,
+    ) -> Option<usize> {
         let t = self.text;
-        let (x, i) = scan_f32(t, skip_blanks(t, i))?;
+        let (x, i) = scan(t, skip_blanks(t, i))?;
         if !is_blank(byte(t, i)) {
             return None;
         }
-        let (y, i) = scan_f32(t, skip_blanks(t, i))?;
+        let (y, i) = scan(t, skip_blanks(t, i))?;
         if !is_blank(byte(t, i)) {
             return None;
         }
-        let (z, i) = scan_f32(t, skip_blanks(t, i))?;
+        let (z, i) = scan(t, skip_blanks(t, i))?;
         let next = line_end(t, i)?;
         self.mesh.positions.push(Vec3::new(x, y, z));
         Some(next)
+    }
+
+    /// `a b c` at `i`, three positive indices and single spaces, the most
+    /// common face line: read without the corner loop of [`Self::fast_face`].
+    #[inline(always)]
+    fn fast_triangle(&mut self, i: usize) -> Option<usize> {
+        let t = self.text;
+        let (a, na) = scan_index(t, i)?;
+        let j = i + na;
+        if byte(t, j) != b' ' {
+            return None;
+        }
+        let (b, nb) = scan_index(t, j + 1)?;
+        let j = j + 1 + nb;
+        if byte(t, j) != b' ' {
+            return None;
+        }
+        let (c, nc) = scan_index(t, j + 1)?;
+        let j = j + 1 + nc;
+        if byte(t, j) != b'\n' {
+            return None;
+        }
+        let local = self.mesh.positions.len();
+        let limit = self.base.map_or(u64::MAX, |b| (b + local) as u64);
+        // No digit reads as index 0, which wraps past every limit.
+        if a.wrapping_sub(1) >= limit || b.wrapping_sub(1) >= limit || c.wrapping_sub(1) >= limit {
+            return None;
+        }
+        let largest = a.max(b).max(c) as usize;
+        self.min_base = self.min_base.max(largest.saturating_sub(local));
+        self.mesh
+            .triangles
+            .push([(a - 1) as u32, (b - 1) as u32, (c - 1) as u32]);
+        Some(j + 1)
     }
 
     /// Positive corners at `i`, each optionally followed by `/...`; the index past the line.

@@ -12,6 +12,7 @@ use glam::Vec3;
 use super::{Element, Kind, Role, Scalar};
 use crate::formats::lines::{byte, is_blank, line_end, scan_index, skip_blanks};
 use crate::formats::numbers::scan_f32;
+use crate::formats::numbers::ssse3::Ssse3;
 
 /// Corners a face may have on the fast path.
 pub(super) const FAST_CORNERS: usize = 8;
@@ -60,13 +61,48 @@ impl Plan {
     }
 }
 
-/// A vertex line at `pos` with `values` floats; the position and the index past the line.
+/// A vertex line at `pos` with `values` floats; the position and the index
+/// past the line. With `ssse3`, numbers are read 16 bytes at a time.
 #[inline(always)]
 pub(super) fn vertex(
     bytes: &[u8],
     pos: usize,
     values: usize,
     xyz: [usize; 3],
+    ssse3: Option<Ssse3>,
+) -> Option<(Vec3, usize)> {
+    if let Some(ssse3) = ssse3 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the token is only made where the processor has SSSE3.
+        #[allow(unsafe_code)]
+        return unsafe { vertex_ssse3(bytes, pos, values, xyz, ssse3) };
+        #[cfg(not(target_arch = "x86_64"))]
+        match ssse3 {}
+    }
+    vertex_with(bytes, pos, values, xyz, scan_f32)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "ssse3")]
+fn vertex_ssse3(
+    bytes: &[u8],
+    pos: usize,
+    values: usize,
+    xyz: [usize; 3],
+    ssse3: Ssse3,
+) -> Option<(Vec3, usize)> {
+    use crate::formats::numbers::ssse3::scan_f32;
+    vertex_with(bytes, pos, values, xyz, |t, j| scan_f32(ssse3, t, j))
+}
+
+/// [`vertex`] with `scan` reading each number.
+#[inline(always)]
+fn vertex_with(
+    bytes: &[u8],
+    pos: usize,
+    values: usize,
+    xyz: [usize; 3],
+    scan: impl Fn(&[u8], usize) -> Option<(f32, usize)>,
 ) -> Option<(Vec3, usize)> {
     let mut p = [0.0f32; 3];
     let mut i = skip_blanks(bytes, pos);
@@ -77,7 +113,7 @@ pub(super) fn vertex(
             }
             i = skip_blanks(bytes, i);
         }
-        let (v, j) = scan_f32(bytes, i)?;
+        let (v, j) = scan(bytes, i)?;
         for (slot, &axis) in p.iter_mut().zip(&xyz) {
             if axis == k {
                 *slot = v;
@@ -246,7 +282,7 @@ mod tests {
         assert_eq!(m.positions[3], glam::Vec3::new(0.5, -0.25, 1.0));
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 1, 2], [0, 2, 3]]);
         assert_eq!(
-            super::vertex(b"1 2.5 -3\n", 0, 3, [0, 1, 2]).map(|v| v.1),
+            super::vertex(b"1 2.5 -3\n", 0, 3, [0, 1, 2], None).map(|v| v.1),
             Some(9)
         );
         assert_eq!(

@@ -29,6 +29,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use crate::IoError;
+use crate::formats::numbers::ssse3::Ssse3;
 use crate::formats::numbers::{parse_f32, parse_f64};
 
 mod ascii_fast;
@@ -823,6 +824,7 @@ fn parse_ascii(
     for (element, &role) in header.elements.iter().zip(roles) {
         check_count(element, role, header.format, bytes.len() - pos, out.path)?;
         reserve(out, role, element.count);
+        let ssse3 = Ssse3::detect();
         let plan = if fast {
             Plan::for_element(element, role)
         } else {
@@ -832,7 +834,7 @@ fn parse_ascii(
             // The plain form first; any other line takes the general path below.
             match plan {
                 Plan::Vertex { values, xyz } => {
-                    if let Some((p, next)) = ascii_fast::vertex(bytes, pos, values, xyz) {
+                    if let Some((p, next)) = ascii_fast::vertex(bytes, pos, values, xyz, ssse3) {
                         out.mesh.positions.push(p);
                         (pos, line_no) = (next, line_no + 1);
                         continue;

@@ -23,6 +23,23 @@
 //! midpoint equal to `v` is exact in `f64`, and both roundings then break the
 //! tie to even. The proptests below check this against `str::parse`.
 
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod ssse3;
+
+/// Elsewhere there is no SSSE3: the token cannot be made.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) mod ssse3 {
+    /// Never made on this architecture.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) enum Ssse3 {}
+
+    impl Ssse3 {
+        pub(crate) fn detect() -> Option<Self> {
+            None
+        }
+    }
+}
+
 /// The value `str::parse::<f32>` gives, by the fast path when it takes the whole field.
 #[inline]
 pub(crate) fn parse_f32(text: &[u8]) -> Option<f32> {

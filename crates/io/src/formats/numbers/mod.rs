@@ -40,6 +40,24 @@ pub(crate) mod ssse3 {
     }
 }
 
+/// How a fast path reads one plain decimal: [`Swar`] anywhere, or
+/// [`ssse3::Ssse3`] where the processor has it. Same results either way.
+pub(crate) trait ScanDecimal: Copy {
+    /// [`scan_f32`].
+    fn scan_f32(self, bytes: &[u8], i: usize) -> Option<(f32, usize)>;
+}
+
+/// Numbers read eight bytes at a time, on any processor.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Swar;
+
+impl ScanDecimal for Swar {
+    #[inline(always)]
+    fn scan_f32(self, bytes: &[u8], i: usize) -> Option<(f32, usize)> {
+        scan_f32(bytes, i)
+    }
+}
+
 /// The value `str::parse::<f32>` gives, by the fast path when it takes the whole field.
 #[inline]
 pub(crate) fn parse_f32(text: &[u8]) -> Option<f32> {

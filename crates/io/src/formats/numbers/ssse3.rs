@@ -34,6 +34,19 @@ impl Ssse3 {
     }
 }
 
+impl super::ScanDecimal for Ssse3 {
+    /// Inlined into a caller compiled for SSSE3 (a `#[target_feature(enable =
+    /// "ssse3")]` function), the vector code is inlined too; elsewhere it is a call.
+    #[inline(always)]
+    fn scan_f32(self, bytes: &[u8], i: usize) -> Option<(f32, usize)> {
+        // SAFETY: an `Ssse3` is only made where the processor has SSSE3.
+        #[allow(unsafe_code)]
+        unsafe {
+            scan_f32(self, bytes, i)
+        }
+    }
+}
+
 /// Shuffles that drop the point and right-align the digits: entry
 /// `whole * (MAX_FRACTION_DIGITS + 1) + fraction` takes the `whole` digits
 /// before the point (at bytes `0..whole`) and the `fraction` after it (from
@@ -71,7 +84,7 @@ pub(crate) fn scan_f32(_: Ssse3, bytes: &[u8], i: usize) -> Option<(f32, usize)>
     let negative = bytes.get(i) == Some(&b'-');
     let start = i + usize::from(negative);
     let Some(window) = bytes.get(start..start + 16) else {
-        return super::scan_f32(bytes, i);
+        return scalar(bytes, i);
     };
     // SAFETY: `window` has 16 bytes; the load needs no alignment.
     #[allow(unsafe_code)]
@@ -89,7 +102,7 @@ pub(crate) fn scan_f32(_: Ssse3, bytes: &[u8], i: usize) -> Option<(f32, usize)>
         (0, whole)
     };
     if end >= 16 || whole > MAX_WHOLE_DIGITS || fraction > MAX_FRACTION_DIGITS {
-        return super::scan_f32(bytes, i);
+        return scalar(bytes, i);
     }
     if whole + fraction == 0 {
         return None;
@@ -110,6 +123,14 @@ pub(crate) fn scan_f32(_: Ssse3, bytes: &[u8], i: usize) -> Option<(f32, usize)>
     let magnitude = (mantissa as f64 / POW10_F64[fraction]) as f32;
     let sign = u32::from(negative) << 31;
     Some((f32::from_bits(magnitude.to_bits() | sign), start + end))
+}
+
+/// The scalar path, out of line: it is rare here, and inlined it would make
+/// the vector path too large to be inlined into its callers.
+#[cold]
+#[inline(never)]
+fn scalar(bytes: &[u8], i: usize) -> Option<(f32, usize)> {
+    super::scan_f32(bytes, i)
 }
 
 #[cfg(test)]

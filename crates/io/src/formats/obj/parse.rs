@@ -29,7 +29,7 @@ use super::ObjMesh;
 use crate::IoError;
 use crate::formats::lines::{byte, is_blank, line_end, scan_index, skip_blanks};
 use crate::formats::numbers::ssse3::Ssse3;
-use crate::formats::numbers::{parse_f32, parse_i64, scan_f32};
+use crate::formats::numbers::{ScanDecimal, Swar, parse_f32, parse_i64};
 
 /// Below this size a buffer is parsed on one thread: starting threads would cost more.
 const MIN_BYTES_PER_THREAD: usize = 128 * 1024;
@@ -249,33 +249,28 @@ impl ChunkParser<'_> {
 
     #[inline(never)]
     fn fast_vertex_scalar(&mut self, i: usize) -> Option<usize> {
-        self.vertex_with(i, scan_f32)
+        self.vertex_with(i, Swar)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "ssse3")]
     fn fast_vertex_ssse3(&mut self, ssse3: Ssse3, i: usize) -> Option<usize> {
-        use crate::formats::numbers::ssse3::scan_f32;
-        self.vertex_with(i, |t, j| scan_f32(ssse3, t, j))
+        self.vertex_with(i, ssse3)
     }
 
-    /// [`Self::fast_vertex`] with `scan` reading each number.
+    /// [`Self::fast_vertex`] with `numbers` reading each number.
     #[inline(always)]
-    fn vertex_with(
-        &mut self,
-        i: usize,
-        scan: impl Fn(&[u8], usize) -> Option<(f32, usize)>,
-    ) -> Option<usize> {
+    fn vertex_with(&mut self, i: usize, numbers: impl ScanDecimal) -> Option<usize> {
         let t = self.text;
-        let (x, i) = scan(t, skip_blanks(t, i))?;
+        let (x, i) = numbers.scan_f32(t, skip_blanks(t, i))?;
         if !is_blank(byte(t, i)) {
             return None;
         }
-        let (y, i) = scan(t, skip_blanks(t, i))?;
+        let (y, i) = numbers.scan_f32(t, skip_blanks(t, i))?;
         if !is_blank(byte(t, i)) {
             return None;
         }
-        let (z, i) = scan(t, skip_blanks(t, i))?;
+        let (z, i) = numbers.scan_f32(t, skip_blanks(t, i))?;
         let next = line_end(t, i)?;
         self.mesh.positions.push(Vec3::new(x, y, z));
         Some(next)

@@ -11,8 +11,8 @@ use glam::Vec3;
 
 use super::{Element, Kind, Role, Scalar};
 use crate::formats::lines::{byte, is_blank, line_end, scan_index, skip_blanks};
-use crate::formats::numbers::scan_f32;
 use crate::formats::numbers::ssse3::Ssse3;
+use crate::formats::numbers::{ScanDecimal, Swar};
 
 /// Corners a face may have on the fast path.
 pub(super) const FAST_CORNERS: usize = 8;
@@ -79,7 +79,7 @@ pub(super) fn vertex(
         #[cfg(not(target_arch = "x86_64"))]
         match ssse3 {}
     }
-    vertex_with(bytes, pos, values, xyz, scan_f32)
+    vertex_with(bytes, pos, values, xyz, Swar)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -91,18 +91,17 @@ fn vertex_ssse3(
     xyz: [usize; 3],
     ssse3: Ssse3,
 ) -> Option<(Vec3, usize)> {
-    use crate::formats::numbers::ssse3::scan_f32;
-    vertex_with(bytes, pos, values, xyz, |t, j| scan_f32(ssse3, t, j))
+    vertex_with(bytes, pos, values, xyz, ssse3)
 }
 
-/// [`vertex`] with `scan` reading each number.
+/// [`vertex`] with `numbers` reading each number.
 #[inline(always)]
 fn vertex_with(
     bytes: &[u8],
     pos: usize,
     values: usize,
     xyz: [usize; 3],
-    scan: impl Fn(&[u8], usize) -> Option<(f32, usize)>,
+    numbers: impl ScanDecimal,
 ) -> Option<(Vec3, usize)> {
     let mut p = [0.0f32; 3];
     let mut i = skip_blanks(bytes, pos);
@@ -113,7 +112,7 @@ fn vertex_with(
             }
             i = skip_blanks(bytes, i);
         }
-        let (v, j) = scan(bytes, i)?;
+        let (v, j) = numbers.scan_f32(bytes, i)?;
         for (slot, &axis) in p.iter_mut().zip(&xyz) {
             if axis == k {
                 *slot = v;

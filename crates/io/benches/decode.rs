@@ -39,6 +39,8 @@
 mod obj_reference;
 #[path = "../tests/support/ogawa_writer.rs"]
 mod ogawa_writer;
+#[path = "../tests/support/sphere.rs"]
+mod sphere;
 
 use std::cell::OnceCell;
 use std::hint::black_box;
@@ -51,10 +53,10 @@ use voltrack_io::{
     AlembicSource, FrameSource, ObjSequence, PlyEncoding, PlySequence, write_obj, write_ply,
 };
 
+use sphere::{SLICES, STACKS, sphere_positions, sphere_triangles};
+
 const DEFAULT_FRAMES: usize = 270;
 const FPS: f64 = 30.0;
-const STACKS: u32 = 128;
-const SLICES: u32 = 256;
 /// Frames between mesh rebuilds.
 const TOPOLOGY_BLOCK: usize = 9;
 
@@ -73,56 +75,6 @@ fn frame_count() -> usize {
 /// Slices around the sphere at frame `f`: the mesh changes every block.
 fn slices_at(f: usize) -> u32 {
     SLICES + ((f / TOPOLOGY_BLOCK) % 2) as u32
-}
-
-/// A UV sphere with pole fans: `(STACKS - 1) * slices + 2` vertices and
-/// `2 * slices * (STACKS - 1)` triangles.
-fn sphere_triangles(slices: u32) -> Vec<[u32; 3]> {
-    let ring = |s: u32, j: u32| 1 + (s - 1) * slices + j % slices;
-    let south = 1 + (STACKS - 1) * slices;
-    let mut tris = Vec::new();
-    for j in 0..slices {
-        tris.push([0, ring(1, j), ring(1, j + 1)]);
-        tris.push([south, ring(STACKS - 1, j + 1), ring(STACKS - 1, j)]);
-    }
-    for s in 1..STACKS - 1 {
-        for j in 0..slices {
-            let (a, b, c, d) = (
-                ring(s, j),
-                ring(s, j + 1),
-                ring(s + 1, j),
-                ring(s + 1, j + 1),
-            );
-            tris.push([a, c, b]);
-            tris.push([b, c, d]);
-        }
-    }
-    tris
-}
-
-/// The sphere at frame `f`: its radius ripples with latitude, longitude and time.
-fn sphere_positions(f: usize, slices: u32) -> Vec<Vec3> {
-    let t = f as f32 * 0.1;
-    let point = |theta: f32, phi: f32| {
-        let r = 1.0 + 0.05 * (3.0 * theta + t).sin() * (2.0 * phi - t).cos();
-        r * Vec3::new(
-            theta.sin() * phi.cos(),
-            theta.sin() * phi.sin(),
-            theta.cos(),
-        )
-    };
-    let mut p = vec![point(0.0, 0.0)];
-    for s in 1..STACKS {
-        let theta = std::f32::consts::PI * s as f32 / STACKS as f32;
-        for j in 0..slices {
-            p.push(point(
-                theta,
-                std::f32::consts::TAU * j as f32 / slices as f32,
-            ));
-        }
-    }
-    p.push(point(std::f32::consts::PI, 0.0));
-    p
 }
 
 /// The sequence's files, each format written the first time it is asked for.

@@ -162,6 +162,11 @@ struct Chunk {
 
 /// Parses one chunk; `base` is the number of vertices before it, if known.
 fn parse_chunk(text: &[u8], base: Option<usize>) -> Chunk {
+    parse_chunk_with(text, base, Ssse3::detect())
+}
+
+/// [`parse_chunk`], with SSSE3 or without.
+fn parse_chunk_with(text: &[u8], base: Option<usize>, ssse3: Option<Ssse3>) -> Chunk {
     let mut parser = ChunkParser {
         text,
         base,
@@ -174,7 +179,7 @@ fn parse_chunk(text: &[u8], base: Option<usize>) -> Chunk {
         },
         min_base: 0,
         polygon: Vec::new(),
-        ssse3: Ssse3::detect(),
+        ssse3,
     };
     let (lines, stop) = match parser.run() {
         Ok(lines) => (lines, None),
@@ -544,7 +549,36 @@ fn parse_face(
 
 #[cfg(test)]
 mod tests {
+    use proptest::prelude::*;
+
     use super::*;
+
+    proptest! {
+        /// The vector path is what this machine takes; the scalar one must
+        /// read every text the same, for machines without SSSE3.
+        #[test]
+        fn the_scalar_path_reads_as_the_vector_one(
+            lines in prop::collection::vec(
+                prop_oneof![
+                    (any::<f32>(), -1e3f32..1e3, -1.0f32..1.0).prop_map(|(x, y, z)| format!("v {x} {y} {z}")),
+                    (-1.0f64..1.0, 0usize..14).prop_map(|(x, places)| format!("v {x:.places$} 0 -{x:.places$}")),
+                    (1u32..60, 1u32..60, 1u32..60).prop_map(|(a, b, c)| format!("f {a} {b} {c}")),
+                    (1u32..60, 1u32..60).prop_map(|(a, b)| format!("f {a}/1 {b}//2 3 4")),
+                    Just("v 1e3 2 3".to_string()),
+                    Just("# note".to_string()),
+                ],
+                0..60,
+            ),
+        ) {
+            let text = lines.join("\n");
+            let scalar = parse_chunk_with(text.as_bytes(), Some(0), None);
+            let vector = parse_chunk(text.as_bytes(), Some(0));
+            let bits = |c: &Chunk| c.mesh.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&scalar), bits(&vector));
+            prop_assert_eq!(&scalar.mesh.triangles, &vector.mesh.triangles);
+            prop_assert_eq!(format!("{:?}", scalar.stop), format!("{:?}", vector.stop));
+        }
+    }
 
     #[test]
     fn chunks_end_at_newlines_and_cover_the_text() {

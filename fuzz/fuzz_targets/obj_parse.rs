@@ -1,22 +1,37 @@
-//! Parses arbitrary bytes as OBJ, whole and cut into pieces: never a panic, and
-//! the same mesh or the same error however the text is cut.
+//! Parses arbitrary bytes as OBJ, whole and cut into pieces, and with the
+//! line-by-line reader it replaced (`str::parse` per field): never a panic,
+//! and the same mesh (every coordinate bit for bit) or the same error.
 #![no_main]
+
+#[path = "../../crates/io/tests/support/obj_reference.rs"]
+mod obj_reference;
 
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
-use voltrack_io::obj::{parse_obj, parse_obj_in_pieces};
+use voltrack_io::obj::{ObjMesh, parse_obj, parse_obj_in_pieces};
+
+fn same(a: &ObjMesh, b: &ObjMesh) -> bool {
+    a.triangles == b.triangles
+        && a.positions.len() == b.positions.len()
+        && a.positions.iter().zip(&b.positions).all(|(p, q)| {
+            p.to_array()
+                .iter()
+                .zip(q.to_array())
+                .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
+        })
+}
 
 fuzz_target!(|data: &[u8]| {
     let path = Path::new("fuzz.obj");
     let whole = parse_obj(data, path);
     let cut = parse_obj_in_pieces(data, path, 3);
-    match (&whole, &cut) {
-        (Ok(a), Ok(b)) => {
-            assert_eq!(a.triangles, b.triangles);
-            assert_eq!(a.positions.len(), b.positions.len());
+    let reference = obj_reference::parse_obj_line_by_line(data, path);
+    for (name, other) in [("three pieces", &cut), ("the line-by-line reader", &reference)] {
+        match (&whole, other) {
+            (Ok(a), Ok(b)) => assert!(same(a, b), "one piece and {name} disagree"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+            _ => panic!("one piece and {name} disagree: {whole:?} vs {other:?}"),
         }
-        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
-        _ => panic!("one piece and three disagree: {whole:?} vs {cut:?}"),
     }
 });

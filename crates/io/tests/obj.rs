@@ -60,6 +60,17 @@ fn line() -> impl Strategy<Value = String> {
         1 => Just("g group".to_string()),
         1 => Just(String::new()),
         1 => Just("  v 0 0 1  ".to_string()),
+        // Whitespace `str::trim` takes off a line's ends but that does not
+        // separate fields: a vertical tab, non-ASCII spaces.
+        1 => prop_oneof![
+            Just("\x0bv 1 2 3".to_string()),
+            Just("v 1 2 3\x0b".to_string()),
+            Just("v 1 2 .\x0b".to_string()),
+            Just("\u{a0}f 1 2 3".to_string()),
+            Just("\u{2028}v 0 0 1\u{3000}".to_string()),
+            Just("v 1\x0b2 3 4".to_string()),
+            Just("f 1/2\x0b 1 1".to_string()),
+        ],
     ]
 }
 
@@ -87,6 +98,29 @@ fn same(a: &ObjMesh, b: &ObjMesh) -> bool {
                 .zip(q.to_array())
                 .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
         })
+}
+
+/// Found by fuzzing: a vertical tab ends a line as `str::trim` has it.
+#[test]
+fn whitespace_the_reference_trims_is_trimmed() {
+    let path = Path::new("fuzz.obj");
+    for text in [
+        " \nv 1234567.125 .\x0b",
+        "v 1 2 3\x0b\nv 4 5 6\nv 7 8 9\nf 1 2 3\x0b",
+        "\x0bv 1 2 3\n\u{a0}v 4 5 6\u{2028}\nv 7 8 9\nf 1 2 3",
+    ] {
+        let reference = obj_reference::parse_obj_line_by_line(text.as_bytes(), path);
+        let ours = parse_obj(text.as_bytes(), path);
+        match (&reference, &ours) {
+            (Ok(a), Ok(b)) => assert!(same(a, b), "{text:?}"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text:?}"),
+            _ => panic!("{text:?}: {reference:?} vs {ours:?}"),
+        }
+    }
+    assert_eq!(
+        parse_obj(b"\x0bv 1 2 3\n", path).unwrap().positions.len(),
+        1
+    );
 }
 
 proptest! {

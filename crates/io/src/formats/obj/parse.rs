@@ -230,7 +230,9 @@ impl ChunkParser<'_> {
                     // A longer keyword (`vt`, `vn`, `fo`...).
                     Some(_) => self.skip_line(i, line)?,
                 },
-                b' ' | b'\t' | b'\r' | b'\x0c' => self.general_line(i, line)?,
+                // Leading blanks, and whitespace the general path trims as
+                // `str::trim` does (a vertical tab, non-ASCII spaces).
+                b' ' | b'\t' | b'\r' | b'\x0b' | b'\x0c' | 0x80.. => self.general_line(i, line)?,
                 _ => self.skip_line(i, line)?,
             };
             line += 1;
@@ -385,6 +387,11 @@ impl ChunkParser<'_> {
         let end = self.end_of_line(i);
         let bytes = &self.text[i..end];
         check_utf8(bytes, line)?;
+        // What precedes a comment, without the whitespace `str::trim` takes
+        // off its ends (Unicode's, a wider set than the separators between fields).
+        let bytes = std::str::from_utf8(bytes).map_or(bytes, |text| {
+            text.split('#').next().unwrap_or("").trim().as_bytes()
+        });
         let at_line = |message: String| Stop::Error { line, message };
         let (keyword, rest) = first_field(bytes);
         match keyword {

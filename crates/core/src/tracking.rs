@@ -75,6 +75,10 @@ pub struct TrackedPoint {
     /// no registration could see (a limb's slide along its axis), 0..1: 1
     /// where nothing was blind, or where the method does not estimate it.
     pub drift_confidence: f32,
+    /// How sure the tracker is that `current` has not jumped to another
+    /// surface against its joint (a registration landing on a fold), 0..1:
+    /// 1 where nothing jumped, or where the method does not estimate it.
+    pub jump_confidence: f32,
     /// Whether [`reported_confidence`](Self::reported_confidence) is below
     /// the confidence threshold on this frame.
     pub flagged: bool,
@@ -92,17 +96,21 @@ impl Default for TrackedPoint {
             location: None,
             confidence: 1.0,
             drift_confidence: 1.0,
+            jump_confidence: 1.0,
             flagged: false,
         }
     }
 }
 
 impl TrackedPoint {
-    /// The confidence written out: the worse of [`confidence`](Self::confidence)
-    /// and [`drift_confidence`](Self::drift_confidence).
+    /// The confidence written out: the worst of [`confidence`](Self::confidence),
+    /// [`drift_confidence`](Self::drift_confidence) and
+    /// [`jump_confidence`](Self::jump_confidence).
     #[must_use]
     pub fn reported_confidence(&self) -> f32 {
-        self.confidence.min(self.drift_confidence)
+        self.confidence
+            .min(self.drift_confidence)
+            .min(self.jump_confidence)
     }
 
     /// a(t) = v(t) − v(t−1).

@@ -269,13 +269,18 @@ fn carried_by_poses(
     Some((sum / weight, rotation, best))
 }
 
-/// The anchored method's Centroid stage: [`offset_centroid`].
+/// The anchored method's Centroid stage: [`offset_centroid`], then the
+/// points' [`jump_confidence`](super::jump_confidence) against its centres.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct OffsetCentroidPlugin;
 
 impl TrackPlugin for OffsetCentroidPlugin {
     fn build(&self, pipeline: &mut Pipeline) {
-        pipeline.add_systems(offset_centroid.in_set(TrackSystems::Centroid));
+        pipeline.add_systems(
+            (offset_centroid, super::jumps::jump_confidence)
+                .chain()
+                .in_set(TrackSystems::Centroid),
+        );
     }
 }
 

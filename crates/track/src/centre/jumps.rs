@@ -7,9 +7,12 @@
 //! and the fit that put it there can be excellent. So on each frame whose
 //! mesh was rebuilt (only a transfer can jump: in between, points ride
 //! their triangles), the offset is predicted from the frame before, turned
-//! by the joint's rotation since, and what it moved beyond
-//! [`JUMP_TOLERANCE`] of body size is summed as a vector (turning with the
-//! segment): a jump away and the correction back cancel. The
+//! by the joint's rotation since, and also by its parent's (a pair straddles
+//! the joint: a point on the parent's side turns with the parent, and on a
+//! fast flexion the two differ by far more than the tolerance); what it moved
+//! beyond [`JUMP_TOLERANCE`] of body size under the better of the two is
+//! summed as a vector (turning with the joint): a jump away and the
+//! correction back cancel. The
 //! sum's length lowers the point's jump confidence ([`DRIFT_TOLERANCE`] of
 //! body size halves it). Positions are not changed.
 //!
@@ -22,7 +25,8 @@ use std::collections::HashMap;
 use bevy_ecs::prelude::*;
 use glam::{Quat, Vec3};
 use voltrack_core::{
-    JointLocator, JointPairs, PairSide, PointPair, SequenceClock, TopologyChanged, TrackSettings,
+    JointLocator, JointPairs, PairSide, ParentJoint, PointPair, SequenceClock, TopologyChanged,
+    TrackSettings,
 };
 
 use crate::anchored::{BodySize, falloff};
@@ -39,8 +43,9 @@ pub const DRIFT_TOLERANCE: f32 = 0.006;
 pub struct JumpState {
     /// Its offset from its joint's centre on the last frame.
     offset: Vec3,
-    /// Its joint's rotation on the last frame.
+    /// Its joint's rotation on the last frame, and its parent's.
     rotation: Quat,
+    parent_rotation: Quat,
     /// The jumps so far, summed and turned with the joint.
     jumped: Vec3,
 }
@@ -52,7 +57,8 @@ pub fn jump_confidence(
     body: Option<Res<BodySize>>,
     mut kept: Local<HashMap<(Entity, PairSide), JumpState>>,
     mut rebuilt: MessageReader<TopologyChanged>,
-    joints: Query<(&JointLocator, &JointPairs)>,
+    joints: Query<(&JointLocator, &JointPairs, Option<&ParentJoint>)>,
+    locators: Query<&JointLocator>,
     mut pairs: Query<&mut PointPair>,
 ) {
     let Some(body) = body.as_deref().copied().filter(|b| b.0 > 0.0) else {
@@ -62,8 +68,12 @@ pub fn jump_confidence(
         kept.clear();
     }
     let rebuilt = rebuilt.read().count() > 0;
-    for (joint, members) in &joints {
+    for (joint, members, parent) in &joints {
         let rotation = joint.rotation.unwrap_or(Quat::IDENTITY);
+        let parent_rotation = parent
+            .and_then(|p| locators.get(p.0).ok())
+            .and_then(|p| p.rotation)
+            .unwrap_or(rotation);
         for &entity in members.pairs() {
             let Ok(mut pair) = pairs.get_mut(entity) else {
                 continue;
@@ -74,10 +84,18 @@ pub fn jump_confidence(
                 let entry = kept.entry((entity, side)).or_insert(JumpState {
                     offset,
                     rotation,
+                    parent_rotation,
                     jumped: Vec3::ZERO,
                 });
                 let turn = rotation * entry.rotation.inverse();
+                let parent_turn = parent_rotation * entry.parent_rotation.inverse();
                 let moved = offset - turn * entry.offset;
+                let moved_with_parent = offset - parent_turn * entry.offset;
+                let moved = if moved_with_parent.length() < moved.length() {
+                    moved_with_parent
+                } else {
+                    moved
+                };
                 let mut jumped = turn * entry.jumped;
                 if rebuilt && moved.length() > JUMP_TOLERANCE * body.0 {
                     jumped += moved;
@@ -85,6 +103,7 @@ pub fn jump_confidence(
                 *entry = JumpState {
                     offset,
                     rotation,
+                    parent_rotation,
                     jumped,
                 };
                 point.jump_confidence = falloff(jumped.length() / (DRIFT_TOLERANCE * body.0));
@@ -195,6 +214,28 @@ mod tests {
         // The next rebuild takes it back where it was before the jump.
         let [back, _] = joint.step(turn, turn * a, turn * b, true);
         assert!(back > 0.99, "{back}");
+    }
+
+    #[test]
+    fn a_point_that_turns_with_the_parent_segment_does_not_jump() {
+        let mut joint = Joint::new();
+        let mut shoulder = JointLocator::new("shoulder", 0);
+        shoulder.rotation = Some(Quat::IDENTITY);
+        let shoulder = joint.world.spawn(shoulder).id();
+        joint
+            .world
+            .entity_mut(joint.joint)
+            .insert(ParentJoint(shoulder));
+        let (a, b) = (Vec3::new(0.05, 0.0, 0.0), Vec3::new(-0.05, 0.0, 0.0));
+        joint.step(Quat::IDENTITY, a, b, true);
+        // The forearm flexes fast; `a` rides the upper arm, which turns a little.
+        let (fore, upper) = (Quat::from_rotation_z(0.6), Quat::from_rotation_z(0.05));
+        joint
+            .world
+            .get_mut::<JointLocator>(shoulder)
+            .unwrap()
+            .rotation = Some(upper);
+        assert_eq!(joint.step(fore, upper * a, fore * b, true), [1.0, 1.0]);
     }
 
     #[test]

@@ -27,10 +27,12 @@ def position(row):
 
 
 def honesty(result_file, truth_file, keys):
-    """(frames, flagged, far, far and flagged) of one result file."""
+    """(frames, flagged, far, far and flagged, median error of the flagged
+    frames, 95th percentile of the unflagged ones) of one result file."""
     with open(truth_file, newline="") as f:
         truth = {tuple(r[k] for k in keys): position(r) for r in csv.DictReader(f)}
     frames = flagged = far = far_flagged = 0
+    errors = {True: [], False: []}
     with open(result_file, newline="") as f:
         for row in csv.DictReader(f):
             key = tuple(row[k] for k in keys)
@@ -40,10 +42,14 @@ def honesty(result_file, truth_file, keys):
             flag = row["flag"] == "1"
             frames += 1
             flagged += flag
+            errors[flag].append(error_mm)
             if error_mm > bound_mm:
                 far += 1
                 far_flagged += flag
-    return frames, flagged, far, far_flagged
+    flagged_errors, kept_errors = sorted(errors[True]), sorted(errors[False])
+    median = flagged_errors[len(flagged_errors) // 2] if flagged_errors else math.nan
+    p95 = kept_errors[int(0.95 * (len(kept_errors) - 1))] if kept_errors else math.nan
+    return frames, flagged, far, far_flagged, median, p95
 
 
 def share(n, d):
@@ -54,19 +60,22 @@ far_label = f"> {bound_mm:g} mm"
 print(
     f"{'':40} {'joint-frames':>12} {'flagged':>8} {far_label:>9} {'of those flagged':>16}"
     f"   {'point-frames':>12} {'flagged':>8} {far_label:>9} {'of those flagged':>16}"
+    f"   {'points: flagged median':>22} {'unflagged p95 (mm)':>18}"
 )
 for case in sorted(os.listdir(os.path.join(report, "truth"))):
     result = os.path.join(report, "results", f"{case}_{method}")
     truth = os.path.join(report, "truth", case, "truth")
     columns = []
+    errors = ""
     for kind, keys in (("joints", ("frame", "joint")), ("points", ("frame", "joint", "point"))):
         result_file = os.path.join(result, f"{kind}.csv")
         truth_file = os.path.join(truth, f"{kind}.csv")
         if not (os.path.exists(result_file) and os.path.exists(truth_file)):
             break
-        frames, flagged, far, far_flagged = honesty(result_file, truth_file, keys)
+        frames, flagged, far, far_flagged, median, p95 = honesty(result_file, truth_file, keys)
+        errors = f"   {median:22.1f} {p95:18.1f}"
         columns.append(
             f"{frames:12} {share(flagged, frames):>8} {far:9} {share(far_flagged, far):>16}"
         )
     if len(columns) == 2:
-        print(f"{case:40} {columns[0]}   {columns[1]}")
+        print(f"{case:40} {columns[0]}   {columns[1]}{errors}")

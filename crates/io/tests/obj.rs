@@ -70,6 +70,8 @@ fn line() -> impl Strategy<Value = String> {
             Just("\u{2028}v 0 0 1\u{3000}".to_string()),
             Just("v 1\x0b2 3 4".to_string()),
             Just("f 1/2\x0b 1 1".to_string()),
+            Just("v\x0b ".to_string()),
+            Just("f\u{a0}1 2 3".to_string()),
         ],
     ]
 }
@@ -108,6 +110,9 @@ fn whitespace_the_reference_trims_is_trimmed() {
         " \nv 1234567.125 .\x0b",
         "v 1 2 3\x0b\nv 4 5 6\nv 7 8 9\nf 1 2 3\x0b",
         "\x0bv 1 2 3\n\u{a0}v 4 5 6\u{2028}\nv 7 8 9\nf 1 2 3",
+        "v\x0b ",
+        "v 1 2 3\nv 1 2 3\nv 1 2 3\nf\u{a0}",
+        "v\x0b1 2 3",
     ] {
         let reference = obj_reference::parse_obj_line_by_line(text.as_bytes(), path);
         let ours = parse_obj(text.as_bytes(), path);

@@ -225,8 +225,11 @@ impl ChunkParser<'_> {
                             None => self.general_line(i, line)?,
                         }
                     }
-                    // `v` alone, `v#...`, `v\r`: the general path says what is wrong.
-                    None | Some(b'\n' | b'\r' | b'\x0c' | b'#') => self.general_line(i, line)?,
+                    // `v` alone, `v#...`, `v\r`: the general path says what is
+                    // wrong; and `v` before whitespace that `str::trim` takes off.
+                    None | Some(b'\n' | b'\r' | b'\x0b' | b'\x0c' | b'#' | 0x80..) => {
+                        self.general_line(i, line)?
+                    }
                     // A longer keyword (`vt`, `vn`, `fo`...).
                     Some(_) => self.skip_line(i, line)?,
                 },

@@ -9,18 +9,7 @@ mod obj_reference;
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
-use voltrack_io::obj::{ObjMesh, parse_obj, parse_obj_in_pieces};
-
-fn same(a: &ObjMesh, b: &ObjMesh) -> bool {
-    a.triangles == b.triangles
-        && a.positions.len() == b.positions.len()
-        && a.positions.iter().zip(&b.positions).all(|(p, q)| {
-            p.to_array()
-                .iter()
-                .zip(q.to_array())
-                .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
-        })
-}
+use voltrack_io::obj::{parse_obj, parse_obj_in_pieces};
 
 fuzz_target!(|data: &[u8]| {
     let path = Path::new("fuzz.obj");
@@ -29,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
     let reference = obj_reference::parse_obj_line_by_line(data, path);
     for (name, other) in [("three pieces", &cut), ("the line-by-line reader", &reference)] {
         match (&whole, other) {
-            (Ok(a), Ok(b)) => assert!(same(a, b), "one piece and {name} disagree"),
+            (Ok(a), Ok(b)) => assert!(obj_reference::same_mesh(a, b), "one piece and {name} disagree"),
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
             _ => panic!("one piece and {name} disagree: {whole:?} vs {other:?}"),
         }

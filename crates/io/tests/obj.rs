@@ -6,8 +6,9 @@ mod obj_reference;
 
 use std::path::Path;
 
+use obj_reference::same_mesh;
 use proptest::prelude::*;
-use voltrack_io::obj::{ObjMesh, parse_obj, parse_obj_in_pieces};
+use voltrack_io::obj::{parse_obj, parse_obj_in_pieces};
 
 /// One line of OBJ text, valid or not.
 fn line() -> impl Strategy<Value = String> {
@@ -91,17 +92,6 @@ fn text() -> impl Strategy<Value = String> {
         })
 }
 
-fn same(a: &ObjMesh, b: &ObjMesh) -> bool {
-    a.triangles == b.triangles
-        && a.positions.len() == b.positions.len()
-        && a.positions.iter().zip(&b.positions).all(|(p, q)| {
-            p.to_array()
-                .iter()
-                .zip(q.to_array())
-                .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
-        })
-}
-
 /// Found by fuzzing: a vertical tab ends a line as `str::trim` has it.
 #[test]
 fn whitespace_the_reference_trims_is_trimmed() {
@@ -117,7 +107,7 @@ fn whitespace_the_reference_trims_is_trimmed() {
         let reference = obj_reference::parse_obj_line_by_line(text.as_bytes(), path);
         let ours = parse_obj(text.as_bytes(), path);
         match (&reference, &ours) {
-            (Ok(a), Ok(b)) => assert!(same(a, b), "{text:?}"),
+            (Ok(a), Ok(b)) => assert!(same_mesh(a, b), "{text:?}"),
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text:?}"),
             _ => panic!("{text:?}: {reference:?} vs {ours:?}"),
         }
@@ -138,7 +128,7 @@ proptest! {
         for pieces in 1..=4 {
             let ours = parse_obj_in_pieces(text.as_bytes(), path, pieces);
             match (&reference, &ours) {
-                (Ok(a), Ok(b)) => prop_assert!(same(a, b), "{pieces} pieces"),
+                (Ok(a), Ok(b)) => prop_assert!(same_mesh(a, b), "{pieces} pieces"),
                 (Err(a), Err(b)) => prop_assert_eq!(a.to_string(), b.to_string()),
                 _ => prop_assert!(false, "{pieces} pieces: {reference:?} vs {ours:?}"),
             }
@@ -189,7 +179,7 @@ fn large_files_split_across_threads_keep_order_and_line_numbers() {
     let one = voltrack_io::obj::parse_obj_threads(text.as_bytes(), path, 1).unwrap();
     for threads in [2, 3, 8] {
         let many = voltrack_io::obj::parse_obj_threads(text.as_bytes(), path, threads).unwrap();
-        assert!(same(&one, &many), "{threads} threads");
+        assert!(same_mesh(&one, &many), "{threads} threads");
     }
     assert_eq!(one.positions[12345].x, 12345.0);
     text += "f 1 2 40001\n";

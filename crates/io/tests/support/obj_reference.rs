@@ -76,3 +76,17 @@ pub fn parse_obj_line_by_line(bytes: &[u8], path: &Path) -> Result<ObjMesh, IoEr
     }
     Ok(mesh)
 }
+
+/// The same triangles and the same positions, bit for bit (any NaN equal to any NaN).
+// The decode bench includes this file for the reader alone.
+#[allow(dead_code)]
+pub fn same_mesh(a: &ObjMesh, b: &ObjMesh) -> bool {
+    a.triangles == b.triangles
+        && a.positions.len() == b.positions.len()
+        && a.positions.iter().zip(&b.positions).all(|(p, q)| {
+            p.to_array()
+                .iter()
+                .zip(q.to_array())
+                .all(|(x, y)| x.to_bits() == y.to_bits() || x.is_nan() && y.is_nan())
+        })
+}

@@ -12,9 +12,9 @@
 //! fast flexion the two differ by far more than the tolerance); what it moved
 //! beyond [`JUMP_TOLERANCE`] of body size under the better of the two is
 //! summed as a vector (turning with the joint): a jump away and the
-//! correction back cancel. The
-//! sum's length lowers the point's jump confidence ([`DRIFT_TOLERANCE`] of
-//! body size halves it). Positions are not changed.
+//! correction back cancel. The sum's length lowers the point's jump
+//! confidence, by the drift confidence's scale (0.6 % of body size halves
+//! it, [`ConfidenceScale::unseen_drift`]). Positions are not changed.
 //!
 //! This runs after [`offset_centroid`](super::offset_centroid), whose centre it
 //! measures against, so a joint's confidence takes its points' jump
@@ -29,14 +29,11 @@ use voltrack_core::{
     TrackSettings,
 };
 
-use crate::anchored::{BodySize, falloff};
+use crate::anchored::{BodySize, ConfidenceScale, falloff};
 
 /// A frame's change of a point's offset from its joint, as a share of body
 /// size, that counts as a jump (7 mm at 1.75 m).
 pub const JUMP_TOLERANCE: f32 = 0.004;
-
-/// Summed jump, as a share of body size, that halves the jump confidence.
-pub const DRIFT_TOLERANCE: f32 = 0.006;
 
 /// What a point keeps between frames.
 #[derive(Debug, Clone, Copy)]
@@ -67,6 +64,7 @@ pub fn jump_confidence(
     if clock.frames_loaded <= 1 {
         kept.clear();
     }
+    let halving = ConfidenceScale::for_body(body.0).unseen_drift;
     let rebuilt = rebuilt.read().count() > 0;
     for (joint, members, parent) in &joints {
         let rotation = joint.rotation.unwrap_or(Quat::IDENTITY);
@@ -106,7 +104,7 @@ pub fn jump_confidence(
                     parent_rotation,
                     jumped,
                 };
-                point.jump_confidence = falloff(jumped.length() / (DRIFT_TOLERANCE * body.0));
+                point.jump_confidence = falloff(jumped.length() / halving);
                 point.flagged = point.reported_confidence() < settings.confidence_threshold;
             }
         }

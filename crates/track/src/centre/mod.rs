@@ -8,5 +8,5 @@ mod jumps;
 mod offset;
 
 pub use functional::{FunctionalCentre, MIN_CONDITION, functional_centre};
-pub use jumps::{DRIFT_TOLERANCE, JUMP_TOLERANCE, JumpState, jump_confidence};
+pub use jumps::{JUMP_TOLERANCE, JumpState, jump_confidence};
 pub use offset::{JointReference, OffsetCentroidPlugin, offset_centroid};

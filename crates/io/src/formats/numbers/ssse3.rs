@@ -96,7 +96,8 @@ pub(crate) fn scan_f32(_: Ssse3, bytes: &[u8], i: usize) -> Option<(f32, usize)>
     // Bit 16 stops the counts at the window's end.
     let whole = (!digits | 1 << 16).trailing_zeros() as usize;
     let (fraction, end) = if points >> whole & 1 == 1 {
-        let fraction = (!(digits >> (whole + 1)) | 1 << (15 - whole)).trailing_zeros() as usize;
+        // The shifted mask has no digit past the window: the count stops there.
+        let fraction = (!(digits >> (whole + 1))).trailing_zeros() as usize;
         (fraction, whole + 1 + fraction)
     } else {
         (0, whole)
@@ -118,7 +119,7 @@ pub(crate) fn scan_f32(_: Ssse3, bytes: &[u8], i: usize) -> Option<(f32, usize)>
     let fours = _mm_packs_epi32(fours, fours);
     let eights = _mm_madd_epi16(fours, _mm_set1_epi32(0x0001_2710));
     let both = _mm_cvtsi128_si64(eights) as u64;
-    // At most 7 + 11 = 18 digits... but at most 15 fit before `end` < 16: below 2^53.
+    // `end` < 16 leaves at most 14 digits: below 10^14 < 2^53.
     let mantissa = (both & 0xFFFF_FFFF) * 100_000_000 + (both >> 32);
     let magnitude = (mantissa as f64 / POW10_F64[fraction]) as f32;
     let sign = u32::from(negative) << 31;

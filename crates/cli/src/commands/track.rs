@@ -264,6 +264,49 @@ pub fn segment_lines(world: &bevy_ecs::world::World) -> Vec<String> {
     if !lines.is_empty() {
         lines.insert(0, "segment poses (marker clusters):".to_owned());
     }
+    lines.extend(repair_lines(world, &name));
+    lines
+}
+
+/// One line per joint whose points a rebuild threw far off and its
+/// segments put back (flagged in `points.csv` on those frames).
+fn repair_lines(
+    world: &bevy_ecs::world::World,
+    name: &dyn Fn(bevy_ecs::entity::Entity) -> String,
+) -> Vec<String> {
+    use voltrack::track::segments::repair::RepairedPoints;
+    let Some(RepairedPoints(repairs)) = world.get_resource::<RepairedPoints>() else {
+        return Vec::new();
+    };
+    // In the order they were first put back.
+    let mut joints = Vec::new();
+    for r in repairs {
+        if !joints.contains(&r.joint) {
+            joints.push(r.joint);
+        }
+    }
+    let mut lines = Vec::new();
+    for joint in joints {
+        let mine: Vec<_> = repairs.iter().filter(|r| r.joint == joint).collect();
+        let mut frames: Vec<usize> = mine.iter().map(|r| r.frame).collect();
+        frames.dedup();
+        let farthest = mine.iter().map(|r| r.moved).fold(0.0f32, f32::max);
+        lines.push(format!(
+            "  {}: {} put back by their segments (moved up to {farthest:.4}) on frames {}",
+            name(joint),
+            match mine.len() {
+                1 => "1 point".to_owned(),
+                n => format!("{n} points"),
+            },
+            frame_ranges(&frames)
+        ));
+    }
+    if !lines.is_empty() {
+        lines.insert(
+            0,
+            "points a rebuild threw off their segments, put back and flagged:".to_owned(),
+        );
+    }
     lines
 }
 

@@ -21,6 +21,9 @@
 //!   slide or ride another body part weigh little, and start again from
 //!   their layout at the next rebuild.
 //!
+//! - At a rebuild, a pair point that the transfer threw far from where the
+//!   segments beside its joint carry it is put back there ([`repair`]).
+//!
 //! The pose is written to the segment's proximal joint as a
 //! [`voltrack_core::SegmentPose`]; the anchored Centroid stage carries each
 //! joint centre with it and reports its rotation.
@@ -36,6 +39,7 @@
 
 pub mod cluster;
 pub mod pose;
+pub mod repair;
 mod system;
 
 use bevy_ecs::prelude::*;
@@ -46,15 +50,20 @@ pub use pose::{PoseFit, fit_pose, predict_pose};
 pub use system::{Cluster, Marker, PoseRecord, SegmentClusters, track_segments};
 
 /// Segment poses from marker clusters: [`track_segments`] in the Snap stage,
-/// after the anchored snap (which places frame 0's pairs it reads).
+/// after the anchored snap (which places frame 0's pairs it reads), then
+/// [`repair::repair_jumps`], which reads the poses.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct SegmentPosePlugin;
 
 impl TrackPlugin for SegmentPosePlugin {
     fn build(&self, pipeline: &mut Pipeline) {
         pipeline.world_mut().init_resource::<SegmentClusters>();
+        pipeline
+            .world_mut()
+            .init_resource::<repair::RepairedPoints>();
         pipeline.add_systems(
-            track_segments
+            (track_segments, repair::repair_jumps)
+                .chain()
                 .in_set(TrackSystems::Snap)
                 .after(crate::anchored::anchored_snap),
         );

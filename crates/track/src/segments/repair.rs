@@ -1,0 +1,511 @@
+//! Points put back where their segments carry them when a rebuild throws
+//! them far off.
+//!
+//! At a contact a rebuild can merge the hand with the hip, and a transfer
+//! registers the point onto the wrong body part, several centimetres away,
+//! with a fit that looks good. The segments beside the point's joint do
+//! not make that jump: their poses come from dozens of markers each.
+//!
+//! Between rebuilds a point rides its triangle exactly, so those frames
+//! say how the segments carry it: how its motion shares its joint's
+//! segment motion and its parent's (a pair straddles the joint), and how
+//! closely that blend follows it ([`FOLLOW_TOLERANCE`]). At a rebuild, a
+//! point that was followed closely and landed further than
+//! [`REPAIR_TOLERANCE`] of body size from where the blend carries its last
+//! position is moved there, snapped with its normal turned the same way,
+//! anchored again, and flagged: it is inferred, not tracked.
+//!
+//! The tolerance is for gross failures only. Tried with smaller ones, the
+//! segments' motion over one frame put points back worse than the
+//! transfers had left them (see `docs/accuracy-report.md`): a transfer's
+//! own error is a few millimetres, the blend's a few more.
+//!
+//! A mesh rebuilt every frame has no frame on which a point rides its
+//! triangle, so nothing there is put back.
+
+use std::collections::HashMap;
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+use voltrack_core::{
+    JointPairs, Mesh, MeshFrame, PairSide, ParentJoint, PointPair, SegmentPose, SequenceClock,
+    TopologyKey, TrackSettings,
+};
+use voltrack_spatial::SurfaceIndex;
+
+use crate::anchored::hold::HELD_CONFIDENCE;
+use crate::anchored::{AnchorState, BodySize, Surface, TransferSettings, face_normal};
+use crate::geometry::RigidMotion;
+
+/// How far, as a share of body size, a rebuild may put a point from where
+/// its segments carry it before it is put back (35 mm at 1.75 m; the
+/// distance at which the Centroid stage halves a joint's confidence when
+/// its pairs and its poses disagree).
+pub const REPAIR_TOLERANCE: f32 = 0.02;
+
+/// How closely, as a share of body size, the segments must have carried a
+/// point between rebuilds (a running mean of the distance a frame, 3.5 mm
+/// at 1.75 m) for their motion to put it back.
+pub const FOLLOW_TOLERANCE: f32 = 0.002;
+
+/// Riding frames a point needs before its segments are trusted with it.
+const FOLLOW_FRAMES: usize = 3;
+
+/// How fast the blend forgets: the weight of a frame one frame older.
+const BLEND_DECAY: f32 = 0.9;
+
+/// What a point keeps between frames.
+#[derive(Debug, Clone, Copy)]
+struct Memory {
+    /// Its surface normal on the last frame.
+    normal: Vec3,
+    /// Least-squares sums for the share of its joint's segment motion in
+    /// its own (the rest its parent's), decaying by [`BLEND_DECAY`].
+    blend: [f32; 2],
+    /// Running mean of how far the blend missed it a frame, over the
+    /// frames it rode its triangle.
+    missed: f32,
+    /// Frames that went into `missed`.
+    seen: usize,
+}
+
+impl Memory {
+    fn new(normal: Vec3) -> Self {
+        Self {
+            normal,
+            blend: [0.0; 2],
+            missed: 0.0,
+            seen: 0,
+        }
+    }
+
+    /// The share of its joint's segment motion in its own, 0..1.
+    fn share(&self) -> f32 {
+        if self.blend[1] > 0.0 {
+            (self.blend[0] / self.blend[1]).clamp(0.0, 1.0)
+        } else {
+            0.5
+        }
+    }
+}
+
+/// The two segments' motions since the last frame, as they move one point.
+#[derive(Debug, Clone, Copy)]
+struct Carry {
+    own: Option<RigidMotion>,
+    parent: Option<RigidMotion>,
+    share: f32,
+}
+
+impl Carry {
+    fn point(&self, p: Vec3) -> Vec3 {
+        match (self.own, self.parent) {
+            (Some(a), Some(b)) => {
+                p + self.share * (a.apply(p) - p) + (1.0 - self.share) * (b.apply(p) - p)
+            }
+            (Some(a), None) | (None, Some(a)) => a.apply(p),
+            (None, None) => p,
+        }
+    }
+
+    fn normal(&self, n: Vec3) -> Vec3 {
+        match (self.own, self.parent) {
+            (Some(a), Some(b)) => {
+                (self.share * a.rotate(n) + (1.0 - self.share) * b.rotate(n)).normalize_or_zero()
+            }
+            (Some(a), None) | (None, Some(a)) => a.rotate(n),
+            (None, None) => n,
+        }
+    }
+}
+
+/// What [`repair_jumps`] keeps between frames.
+#[derive(Debug, Default)]
+pub struct RepairState {
+    topology: Option<TopologyKey>,
+    poses: HashMap<Entity, SegmentPose>,
+    points: HashMap<(Entity, PairSide), Memory>,
+}
+
+/// A point put back by its segments.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Repair {
+    /// The frame (0-based index in the sequence).
+    pub frame: usize,
+    /// The point's joint.
+    pub joint: Entity,
+    /// Which point of its pair.
+    pub side: PairSide,
+    /// How far it was moved, mesh units.
+    pub moved: f32,
+}
+
+/// Every point [`repair_jumps`] put back over the take, in order, for the
+/// run summary.
+#[derive(Resource, Debug, Default, Clone)]
+pub struct RepairedPoints(pub Vec<Repair>);
+
+fn motion_of(pose: &SegmentPose) -> RigidMotion {
+    RigidMotion {
+        rotation: pose.rotation.as_dquat().normalize(),
+        translation: pose.translation.as_dvec3(),
+    }
+}
+
+/// Puts back the pair points a rebuild threw far off their segments (see
+/// the [module docs](self)). Runs after [`super::track_segments`], whose
+/// poses of this frame it reads.
+#[allow(clippy::too_many_arguments)]
+pub fn repair_jumps(
+    clock: Res<SequenceClock>,
+    settings: Res<TrackSettings>,
+    body: Option<Res<BodySize>>,
+    mut anchor: Option<ResMut<AnchorState>>,
+    mut kept: Local<RepairState>,
+    mut log: Option<ResMut<RepairedPoints>>,
+    meshes: Query<(&MeshFrame, &SurfaceIndex), With<Mesh>>,
+    joints: Query<(Entity, &JointPairs, Option<&ParentJoint>)>,
+    poses: Query<&SegmentPose>,
+    mut pairs: Query<&mut PointPair>,
+) {
+    let Some(body) = body.as_deref().copied().filter(|b| b.0 > 0.0) else {
+        return;
+    };
+    let Ok((mesh, index)) = meshes.single() else {
+        return;
+    };
+    let t = clock.frames_loaded.saturating_sub(1);
+    if t == 0 {
+        *kept = RepairState::default();
+        if let Some(log) = log.as_deref_mut() {
+            log.0.clear();
+        }
+    }
+    // Frame 1 may start from the calibration's own anchors: not a transfer.
+    let rebuilt = t > 1 && kept.topology != Some(mesh.topology);
+    let gate = REPAIR_TOLERANCE * body.0;
+    let follow = FOLLOW_TOLERANCE * body.0;
+    let transfer = TransferSettings::for_body(body.0);
+    // Index fresh on a rebuilt mesh: the anchored snap refreshed it.
+    let surface = Surface {
+        mesh,
+        index: &index.0,
+    };
+    let last_poses = std::mem::take(&mut kept.poses);
+    // A segment's motion since the last frame, where both poses are sure.
+    let step = |entity: Option<Entity>| -> Option<RigidMotion> {
+        let entity = entity?;
+        let now = poses.get(entity).ok()?;
+        let then = last_poses.get(&entity)?;
+        (now.confidence.min(then.confidence) >= settings.confidence_threshold)
+            .then(|| motion_of(now).after(&motion_of(then).inverse()))
+    };
+    let mut repaired = 0;
+    for (joint, members, parent) in &joints {
+        let (own, parent) = (step(Some(joint)), step(parent.map(|p| p.0)));
+        if own.is_none() && parent.is_none() {
+            continue;
+        }
+        for &entity in members.pairs() {
+            let Ok(mut pair) = pairs.get_mut(entity) else {
+                continue;
+            };
+            for side in PairSide::BOTH {
+                let point = pair.get_mut(side);
+                let Some(memory) = kept.points.get_mut(&(entity, side)) else {
+                    continue;
+                };
+                let carry = Carry {
+                    own,
+                    parent,
+                    share: memory.share(),
+                };
+                let expected = carry.point(point.previous);
+                if !rebuilt {
+                    // Riding its triangle: how well the segments carry it,
+                    // and how it shares their two motions.
+                    let miss = expected.distance(point.current);
+                    memory.missed = if memory.seen == 0 {
+                        miss
+                    } else {
+                        0.7 * memory.missed + 0.3 * miss
+                    };
+                    memory.seen += 1;
+                    if let (Some(a), Some(b)) = (own, parent) {
+                        let moved = point.current - point.previous;
+                        let with_own = a.apply(point.previous) - point.previous;
+                        let with_parent = b.apply(point.previous) - point.previous;
+                        let d = with_own - with_parent;
+                        memory.blend[0] =
+                            BLEND_DECAY * memory.blend[0] + (moved - with_parent).dot(d);
+                        memory.blend[1] = BLEND_DECAY * memory.blend[1] + d.length_squared();
+                    }
+                    continue;
+                }
+                let trusted = memory.seen >= FOLLOW_FRAMES && memory.missed <= follow;
+                if !trusted || expected.distance(point.current) <= gate {
+                    continue;
+                }
+                let Some(snap) = surface
+                    .snap_with_normal(
+                        expected,
+                        carry.normal(memory.normal),
+                        transfer.snap_min_cos,
+                        transfer.snap_search,
+                    )
+                    // No surface where the segments say the point is: the
+                    // body is not there either, and moving it would not help.
+                    .filter(|s| s.distance <= gate)
+                else {
+                    continue;
+                };
+                if let Some(log) = log.as_deref_mut() {
+                    log.0.push(Repair {
+                        frame: mesh.frame_index,
+                        joint,
+                        side,
+                        moved: point.current.distance(snap.point),
+                    });
+                }
+                point.current = snap.point;
+                point.location = Some(snap.location);
+                point.snap_distance = snap.distance;
+                point.confidence = point.confidence.min(HELD_CONFIDENCE);
+                point.flagged = point.reported_confidence() < settings.confidence_threshold;
+                if let Some(anchor) = anchor.as_deref_mut() {
+                    let key = (entity, side);
+                    // Its latest reference put it there; its origin still
+                    // says where it belongs.
+                    if let Some(r) = anchor.references.get_mut(&key) {
+                        r.recent = None;
+                    }
+                    anchor
+                        .edges
+                        .insert(key, triangle_edges(mesh, snap.location.triangle));
+                }
+                repaired += 1;
+            }
+        }
+    }
+    if repaired > 0 {
+        tracing::debug!(
+            "frame {}: {repaired} points put back by their segments",
+            mesh.frame_index
+        );
+    }
+    // What the next frame compares with.
+    for (_, members, _) in &joints {
+        for &entity in members.pairs() {
+            let Ok(pair) = pairs.get(entity) else {
+                continue;
+            };
+            for side in PairSide::BOTH {
+                let normal = pair.get(side).location.map_or(Vec3::ZERO, |l| {
+                    face_normal(&mesh.positions, &mesh.triangles, l.triangle)
+                });
+                kept.points
+                    .entry((entity, side))
+                    .and_modify(|m| m.normal = normal)
+                    .or_insert_with(|| Memory::new(normal));
+            }
+        }
+    }
+    kept.poses = joints
+        .iter()
+        .filter_map(|(j, _, _)| Some((j, *poses.get(j).ok()?)))
+        .collect();
+    kept.topology = Some(mesh.topology);
+}
+
+/// Edge lengths of triangle `t` of `mesh` (what the anchored snap's tear
+/// test compares with).
+fn triangle_edges(mesh: &MeshFrame, t: u32) -> [f32; 3] {
+    let Some(&[i, j, k]) = mesh.triangles.get(t as usize) else {
+        return [0.0; 3];
+    };
+    let p = |v: u32| {
+        mesh.positions
+            .get(v as usize)
+            .copied()
+            .unwrap_or(Vec3::ZERO)
+    };
+    [
+        p(i).distance(p(j)),
+        p(j).distance(p(k)),
+        p(k).distance(p(i)),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use bevy_ecs::schedule::Schedule;
+    use voltrack_core::{JointLocator, PairOf, TrackedPoint};
+    use voltrack_spatial::TriangleBvh;
+
+    use super::*;
+    use crate::test_meshes::tube;
+
+    const RADIUS: f32 = 0.05;
+
+    /// A limb (a tube along y) moving 5 mm a frame along x, its segment's
+    /// pose with it, and one pair riding it, on a 1.75 m body.
+    struct Limb {
+        world: World,
+        schedule: Schedule,
+        joint: Entity,
+        pair: Entity,
+        frame: usize,
+    }
+
+    fn step_x(frame: usize) -> Vec3 {
+        Vec3::new(0.005 * frame as f32, 0.0, 0.0)
+    }
+
+    fn on_limb(angle: f32, y: f32) -> Vec3 {
+        Vec3::new(RADIUS * angle.cos(), y, RADIUS * angle.sin())
+    }
+
+    impl Limb {
+        fn new() -> Self {
+            let mut world = World::new();
+            world.insert_resource(TrackSettings::default());
+            world.insert_resource(SequenceClock::default());
+            world.insert_resource(BodySize(1.75));
+            let joint = world
+                .spawn((JointLocator::new("elbow", 0), SegmentPose::IDENTITY))
+                .id();
+            let point = |p: Vec3| TrackedPoint {
+                current: p,
+                previous: p,
+                ..TrackedPoint::default()
+            };
+            let pair = world
+                .spawn((
+                    PointPair {
+                        a: point(on_limb(0.0, 0.3)),
+                        b: point(on_limb(std::f32::consts::PI, 0.3)),
+                    },
+                    PairOf(joint),
+                ))
+                .id();
+            world.spawn((Mesh, Self::mesh(0, 0)));
+            let mut schedule = Schedule::default();
+            schedule.add_systems(repair_jumps);
+            let mut limb = Self {
+                world,
+                schedule,
+                joint,
+                pair,
+                frame: 0,
+            };
+            limb.run(0);
+            limb
+        }
+
+        /// Frame `frame` of the limb, triangulated as `topology` says.
+        fn mesh(frame: usize, topology: u64) -> (MeshFrame, SurfaceIndex) {
+            let rings = 12 + topology as usize;
+            let mut mesh = tube(
+                rings,
+                24,
+                0.1 * topology as f32,
+                (0.0, 0.6),
+                |y, angle| on_limb(angle, y) + step_x(frame),
+                "limb",
+            );
+            mesh.frame_index = frame;
+            let index = SurfaceIndex(TriangleBvh::build(&mesh.positions, &mesh.triangles).unwrap());
+            (mesh, index)
+        }
+
+        fn run(&mut self, topology: u64) {
+            self.world.resource_mut::<SequenceClock>().frames_loaded = self.frame + 1;
+            let (mesh, index) = Self::mesh(self.frame, topology);
+            let mut meshes = self.world.query_filtered::<Entity, With<Mesh>>();
+            let entity = meshes.single(&self.world).unwrap();
+            self.world.entity_mut(entity).insert((mesh, index));
+            self.schedule.run(&mut self.world);
+        }
+
+        /// The next frame: the pose moved on, point `a` at `a` (where the
+        /// tracker put it), `b` riding the limb; a new triangulation when
+        /// `rebuilt`. Where `a` ends up, and whether it is flagged.
+        fn step(&mut self, a: Vec3, rebuilt: bool) -> (Vec3, bool) {
+            self.frame += 1;
+            let topology = if rebuilt { self.frame as u64 } else { 0 };
+            self.world
+                .get_mut::<SegmentPose>(self.joint)
+                .unwrap()
+                .translation = step_x(self.frame);
+            {
+                let mut pair = self.world.get_mut::<PointPair>(self.pair).unwrap();
+                let b = on_limb(std::f32::consts::PI, 0.3) + step_x(self.frame);
+                let PointPair { a: pa, b: pb } = &mut *pair;
+                for (point, at) in [(pa, a), (pb, b)] {
+                    point.previous = point.current;
+                    point.current = at;
+                    point.confidence = 1.0;
+                }
+            }
+            self.run(topology);
+            let pair = self.world.get::<PointPair>(self.pair).unwrap();
+            (pair.a.current, pair.a.flagged)
+        }
+
+        /// Four frames riding the limb with it.
+        fn ride(&mut self) {
+            for _ in 0..4 {
+                let at = on_limb(0.0, 0.3) + step_x(self.frame + 1);
+                self.step(at, false);
+            }
+        }
+    }
+
+    #[test]
+    fn a_point_thrown_to_the_far_side_is_put_back() {
+        let mut limb = Limb::new();
+        limb.ride();
+        // The rebuild registers `a` onto the far side of the limb, 10 cm off.
+        let right = on_limb(0.0, 0.3) + step_x(limb.frame + 1);
+        let thrown = on_limb(std::f32::consts::PI, 0.32) + step_x(limb.frame + 1);
+        let (at, flagged) = limb.step(thrown, true);
+        assert!(at.distance(right) < 0.002, "{at} against {right}");
+        assert!(flagged, "put back, not tracked: flagged");
+    }
+
+    #[test]
+    fn a_small_jump_is_the_transfers_to_make() {
+        let mut limb = Limb::new();
+        limb.ride();
+        // 2 cm along the limb, under the 35 mm tolerance: left as it is.
+        let moved = on_limb(0.0, 0.32) + step_x(limb.frame + 1);
+        let (at, flagged) = limb.step(moved, true);
+        assert_eq!(at, moved);
+        assert!(!flagged);
+    }
+
+    #[test]
+    fn a_point_its_segment_does_not_carry_is_left_alone() {
+        let mut limb = Limb::new();
+        // `a` slides along the limb 1 cm a frame as it rides: the segment
+        // does not explain its motion, so it cannot say where it belongs.
+        for k in 1..=4 {
+            let at = on_limb(0.0, 0.3 + 0.01 * k as f32) + step_x(limb.frame + 1);
+            limb.step(at, false);
+        }
+        let thrown = on_limb(std::f32::consts::PI, 0.35) + step_x(limb.frame + 1);
+        let (at, _) = limb.step(thrown, true);
+        assert_eq!(at, thrown);
+    }
+
+    #[test]
+    fn nothing_is_put_back_before_the_point_has_ridden() {
+        let mut limb = Limb::new();
+        // Rebuilt every frame: no frame says how the segment carries it.
+        for _ in 0..4 {
+            let thrown = on_limb(std::f32::consts::PI, 0.3) + step_x(limb.frame + 1);
+            let (at, _) = limb.step(thrown, true);
+            assert_eq!(at, thrown);
+        }
+    }
+}

@@ -41,6 +41,7 @@ pub use history::{
 };
 pub use hold::{PairShape, lost_side, skeleton_strain};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
+pub(crate) use snap::triangle_edges;
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
 pub use transfer::{

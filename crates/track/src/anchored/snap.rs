@@ -69,7 +69,8 @@ const MAX_STRETCH: f32 = 1.35;
 /// size (about 9 mm on an adult): noise moves edges by a few millimetres.
 const TEAR_MIN_CHANGE: f32 = 0.005;
 
-fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
+/// Edge lengths of the triangle under `at` (what the tear test compares).
+pub(crate) fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
     let Some(&[i, j, k]) = mesh.triangles.get(at.triangle as usize) else {
         return [0.0; 3];
     };

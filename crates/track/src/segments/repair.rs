@@ -34,7 +34,9 @@ use voltrack_core::{
 use voltrack_spatial::SurfaceIndex;
 
 use crate::anchored::hold::HELD_CONFIDENCE;
-use crate::anchored::{AnchorState, BodySize, Surface, TransferSettings, face_normal};
+use crate::anchored::{
+    AnchorState, BodySize, Surface, TransferSettings, face_normal, triangle_edges,
+};
 use crate::geometry::RigidMotion;
 
 /// How far, as a share of body size, a rebuild may put a point from where
@@ -281,7 +283,7 @@ pub fn repair_jumps(
                     }
                     anchor
                         .edges
-                        .insert(key, triangle_edges(mesh, snap.location.triangle));
+                        .insert(key, triangle_edges(mesh, snap.location));
                 }
                 repaired += 1;
             }
@@ -315,25 +317,6 @@ pub fn repair_jumps(
         .filter_map(|(j, _, _)| Some((j, *poses.get(j).ok()?)))
         .collect();
     kept.topology = Some(mesh.topology);
-}
-
-/// Edge lengths of triangle `t` of `mesh` (what the anchored snap's tear
-/// test compares with).
-fn triangle_edges(mesh: &MeshFrame, t: u32) -> [f32; 3] {
-    let Some(&[i, j, k]) = mesh.triangles.get(t as usize) else {
-        return [0.0; 3];
-    };
-    let p = |v: u32| {
-        mesh.positions
-            .get(v as usize)
-            .copied()
-            .unwrap_or(Vec3::ZERO)
-    };
-    [
-        p(i).distance(p(j)),
-        p(j).distance(p(k)),
-        p(k).distance(p(i)),
-    ]
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{DQuat, DVec3, Vec3};
 use voltrack_core::{
     CalibratedCentre, JointLocator, JointPairs, Mesh, MeshFrame, ParentJoint, PointPair,
     SegmentPose, SequenceClock, SurfaceLocation, TopologyKey, TrackSettings,
@@ -56,6 +56,8 @@ pub struct Cluster {
     pub markers: Vec<Marker>,
     /// The markers' frame-0 centroid.
     pub centroid0: Vec3,
+    /// The bone's direction on frame 0 (unit; zero for a bone of no length).
+    pub axis0: Vec3,
     /// The last poses, newest first (at most [`super::pose::PREDICTION_FRAMES`]).
     pub history: Vec<RigidMotion>,
     /// The last robust fit.
@@ -251,7 +253,7 @@ fn build_clusters(
         .iter()
         .zip(chosen)
         .filter(|(_, vertices)| !vertices.is_empty())
-        .map(|((_, joint, child, _), vertices)| {
+        .map(|((_, joint, child, bone), vertices)| {
             let markers: Vec<Marker> = vertices
                 .iter()
                 .filter_map(|v| {
@@ -274,6 +276,7 @@ fn build_clusters(
                 child: *child,
                 markers,
                 centroid0,
+                axis0: (bone.end - bone.start).normalize_or_zero(),
                 history: Vec::new(),
                 fit: None,
                 record: PoseRecord::default(),
@@ -326,6 +329,9 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_l
             best = still;
         }
     }
+    if !from_last {
+        best = restart_about_axis(cluster, &starts, predicted, best, surface, body_size);
+    }
     for (marker, hit) in cluster.markers.iter_mut().zip(best) {
         marker.location = hit.map(|h| h.location);
         if let Some(h) = hit {
@@ -334,6 +340,79 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_l
         marker.local_sum = Vec3::ZERO;
         marker.local_count = 0;
     }
+}
+
+/// How far, in degrees, a registration may end from its prediction before
+/// it is started again turned about the bone.
+pub const RESTART_DEPARTURE_DEG: f64 = 8.0;
+
+/// The turns about the bone, in degrees, a registration is started again
+/// from.
+const RESTART_TURNS_DEG: [f64; 6] = [-30.0, -20.0, -10.0, 10.0, 20.0, 30.0];
+
+/// The markers a registration kept, and the robust fit of their layout
+/// (at `starts`) onto them.
+fn snapped_fit(
+    starts: &[Vec3],
+    snaps: &[Option<NormalSnap>],
+    body_size: f32,
+) -> Option<(usize, PoseFit)> {
+    let (from, to): (Vec<Vec3>, Vec<Vec3>) = starts
+        .iter()
+        .zip(snaps)
+        .filter_map(|(&s, hit)| Some((s, hit.as_ref()?.point)))
+        .unzip();
+    let fit = fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS)?;
+    Some((from.len(), fit))
+}
+
+/// A limb is nearly a cylinder, and a registration that starts far from
+/// its pose can settle turned about it: the surface fits there too, a
+/// little worse. So when the registration (`best`) ends more than
+/// [`RESTART_DEPARTURE_DEG`] from the prediction (which it started from,
+/// and which was then far off), it is started again from the prediction
+/// turned about the bone by each of [`RESTART_TURNS_DEG`], and the one
+/// whose markers fit their layout best is kept, among those that keep
+/// nearly as many markers (19 in 20).
+fn restart_about_axis(
+    cluster: &Cluster,
+    starts: &[Vec3],
+    predicted: RigidMotion,
+    best: Vec<Option<NormalSnap>>,
+    surface: &Surface<'_>,
+    body_size: f32,
+) -> Vec<Option<NormalSnap>> {
+    let Some((kept, fit)) = snapped_fit(starts, &best, body_size) else {
+        return best;
+    };
+    let departure = fit.motion.after(&predicted.inverse()).angle_rad();
+    if departure.to_degrees() <= RESTART_DEPARTURE_DEG || cluster.axis0 == Vec3::ZERO {
+        return best;
+    }
+    let centre = predicted.apply(cluster.centroid0).as_dvec3();
+    let axis = predicted.rotate(cluster.axis0).as_dvec3();
+    let (mut kept_best, mut residual_best, mut chosen) = (kept, fit.residual, best);
+    for turn in RESTART_TURNS_DEG {
+        let turn = RigidMotion::about(
+            centre,
+            DQuat::from_axis_angle(axis, turn.to_radians()),
+            DVec3::ZERO,
+        );
+        let snaps = registration(
+            turn.after(&predicted),
+            starts,
+            &cluster.markers,
+            surface,
+            body_size,
+        );
+        if let Some((kept, fit)) = snapped_fit(starts, &snaps, body_size)
+            && kept * 20 >= kept_best * 19
+            && fit.residual < residual_best
+        {
+            (kept_best, residual_best, chosen) = (kept, fit.residual, snaps);
+        }
+    }
+    chosen
 }
 
 /// Registers the markers (at `starts`, frame-0 space) from `pose`; see
@@ -575,6 +654,7 @@ mod tests {
                     })
                     .collect(),
                 centroid0: Vec3::ZERO,
+                axis0: Vec3::Y,
                 history: vec![turned],
                 fit: None,
                 record: PoseRecord::default(),
@@ -591,5 +671,54 @@ mod tests {
         // turn: the drift the layout undoes.
         let from_seen = twist_after_rebuild(true);
         assert!(from_seen > 7.0, "twist kept {from_seen}°");
+    }
+    #[test]
+    fn a_registration_far_off_about_the_limb_is_started_again_about_the_bone() {
+        let frame0 = flat_limb(60, 48, 0.0);
+        let normals = vertex_normals(&frame0.positions, &frame0.triangles);
+        let markers: Vec<Marker> = (0..frame0.positions.len())
+            .filter(|v| (v / 48) % 6 == 3 && v % 5 == 0 && (10..50).contains(&(v / 48)))
+            .map(|v| Marker {
+                location: None,
+                layout0: frame0.positions[v],
+                normal0: normals[v],
+                current: frame0.positions[v],
+                local_sum: Vec3::ZERO,
+                local_count: 0,
+            })
+            .collect();
+        let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
+        // The limb has not moved, but the prediction is 30° off about it.
+        let rebuilt = flat_limb(53, 41, 0.05);
+        let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
+        let surface = Surface {
+            mesh: &rebuilt,
+            index: &index,
+        };
+        let predicted = RigidMotion {
+            rotation: DQuat::from_rotation_y(30f64.to_radians()),
+            translation: DVec3::ZERO,
+        };
+        let body_size = 1.75;
+        let angle = |snaps: &[Option<NormalSnap>]| {
+            let (_, fit) = snapped_fit(&starts, snaps, body_size).unwrap();
+            fit.motion.angle_rad().to_degrees()
+        };
+        // From there the registration settles turned: the flat limb fits
+        // there too, a little worse.
+        let plain = registration(predicted, &starts, &markers, &surface, body_size);
+        assert!(angle(&plain) > 10.0, "{}", angle(&plain));
+        let cluster = Cluster {
+            joint: Entity::PLACEHOLDER,
+            child: Entity::PLACEHOLDER,
+            markers: markers.clone(),
+            centroid0: Vec3::ZERO,
+            axis0: Vec3::Y,
+            history: vec![predicted],
+            fit: None,
+            record: PoseRecord::default(),
+        };
+        let again = restart_about_axis(&cluster, &starts, predicted, plain, &surface, body_size);
+        assert!(angle(&again) < 1.0, "{}", angle(&again));
     }
 }

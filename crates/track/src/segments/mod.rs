@@ -50,22 +50,47 @@ pub use pose::{PoseFit, fit_pose, predict_pose};
 pub use system::{Cluster, Marker, PoseRecord, SegmentClusters, track_segments};
 
 /// Segment poses from marker clusters: [`track_segments`] in the Snap stage,
-/// after the anchored snap (which places frame 0's pairs it reads), then
-/// [`repair::repair_jumps`], which reads the poses.
+/// after the anchored snap (which places frame 0's pairs it reads).
 #[derive(Debug, Default, Clone, Copy)]
 pub struct SegmentPosePlugin;
 
 impl TrackPlugin for SegmentPosePlugin {
     fn build(&self, pipeline: &mut Pipeline) {
         pipeline.world_mut().init_resource::<SegmentClusters>();
+        pipeline.add_systems(
+            track_segments
+                .in_set(TrackSystems::Snap)
+                .after(crate::anchored::anchored_snap),
+        );
+    }
+}
+
+/// Pair points put back where the segments carry them when a rebuild
+/// throws them far off: [`repair::repair_jumps`] in the Snap stage, after
+/// [`track_segments`], whose poses it reads (add [`SegmentPosePlugin`] too).
+///
+/// ```
+/// use voltrack_core::{Pipeline, TrackPlugin};
+/// use voltrack_track::segments::{SegmentPosePlugin, SegmentRepairPlugin};
+/// use voltrack_track::segments::repair::RepairedPoints;
+///
+/// let mut pipeline = Pipeline::new();
+/// SegmentPosePlugin.build(&mut pipeline);
+/// SegmentRepairPlugin.build(&mut pipeline);
+/// assert!(pipeline.world_mut().contains_resource::<RepairedPoints>());
+/// ```
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SegmentRepairPlugin;
+
+impl TrackPlugin for SegmentRepairPlugin {
+    fn build(&self, pipeline: &mut Pipeline) {
         pipeline
             .world_mut()
             .init_resource::<repair::RepairedPoints>();
         pipeline.add_systems(
-            (track_segments, repair::repair_jumps)
-                .chain()
+            repair::repair_jumps
                 .in_set(TrackSystems::Snap)
-                .after(crate::anchored::anchored_snap),
+                .after(track_segments),
         );
     }
 }

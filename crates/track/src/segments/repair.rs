@@ -484,11 +484,14 @@ mod tests {
     #[test]
     fn nothing_is_put_back_before_the_point_has_ridden() {
         let mut limb = Limb::new();
-        // Rebuilt every frame: no frame says how the segment carries it.
+        // Rebuilt every frame: the point rides with the limb, but no frame
+        // says how the segment carries it.
         for _ in 0..4 {
-            let thrown = on_limb(std::f32::consts::PI, 0.3) + step_x(limb.frame + 1);
-            let (at, _) = limb.step(thrown, true);
-            assert_eq!(at, thrown);
+            let at = on_limb(0.0, 0.3) + step_x(limb.frame + 1);
+            limb.step(at, true);
         }
+        let thrown = on_limb(std::f32::consts::PI, 0.3) + step_x(limb.frame + 1);
+        let (at, _) = limb.step(thrown, true);
+        assert_eq!(at, thrown);
     }
 }

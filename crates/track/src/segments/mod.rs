@@ -15,7 +15,9 @@
 //!   not the last segment's, so that an error about the limb's axis is
 //!   pulled back by the segment's own shape instead of carried on (a mesh
 //!   rebuilt every frame, where nothing rides the surface, registers the
-//!   shape the last frame saw).
+//!   shape the last frame saw). A registration that ends more than 8° from
+//!   its prediction started far off and may have settled turned about the
+//!   limb: it is started again turned about the bone, and the best fit kept.
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from

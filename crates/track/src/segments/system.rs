@@ -672,6 +672,7 @@ mod tests {
         let from_seen = twist_after_rebuild(true);
         assert!(from_seen > 7.0, "twist kept {from_seen}°");
     }
+
     #[test]
     fn a_registration_far_off_about_the_limb_is_started_again_about_the_bone() {
         let frame0 = flat_limb(60, 48, 0.0);

@@ -68,7 +68,7 @@ pub struct IcpFit {
     /// equations: 0 for a patch that cannot see some motion at all.
     pub condition: f64,
     /// How much of the patch's least-seen motion the damping decides, 0..1
-    /// (see [`patch_unseen`]). Near 1, the patch cannot see that motion (a
+    /// (see `patch_unseen`). Near 1, the patch cannot see that motion (a
     /// cylinder's slide along its axis) and the fit kept its guess there.
     pub unseen: f32,
 }

@@ -157,7 +157,7 @@ fn set(point: &mut TrackedPoint, position: Vec3, location: Option<SurfaceLocatio
 ///
 /// Frame 0 starts every point at its calibration anchor; frame 1, when it
 /// has a new topology and the calibration gives `frame1` anchors, starts
-/// there; every other new topology is crossed by [`transfer_point`].
+/// there; every other new topology is crossed by [`transfer_point`](super::transfer_point).
 pub fn anchored_snap(
     clock: Res<SequenceClock>,
     settings: Res<TrackSettings>,

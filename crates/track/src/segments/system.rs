@@ -588,17 +588,12 @@ mod tests {
         crate::test_meshes::tube(rings, sectors, phase, (-0.2, 0.2), at, "flat limb")
     }
 
-    fn twist_deg(motion: &RigidMotion) -> f64 {
-        let q = motion.rotation;
-        let q = if q.w < 0.0 { -q } else { q };
-        (2.0 * q.y.atan2(q.w)).to_degrees()
-    }
-
-    #[test]
-    fn registering_frame_0s_layout_undoes_a_turn_about_the_limb() {
+    /// Markers on frame 0 of a 60 × 48 flat limb: every fifth vertex of
+    /// every sixth ring along its middle.
+    fn flat_limb_markers() -> Vec<Marker> {
         let frame0 = flat_limb(60, 48, 0.0);
         let normals = vertex_normals(&frame0.positions, &frame0.triangles);
-        let markers: Vec<Marker> = (0..frame0.positions.len())
+        (0..frame0.positions.len())
             .filter(|v| (v / 48) % 6 == 3 && v % 5 == 0 && (10..50).contains(&(v / 48)))
             .map(|v| Marker {
                 location: None,
@@ -608,7 +603,18 @@ mod tests {
                 local_sum: Vec3::ZERO,
                 local_count: 0,
             })
-            .collect();
+            .collect()
+    }
+
+    fn twist_deg(motion: &RigidMotion) -> f64 {
+        let q = motion.rotation;
+        let q = if q.w < 0.0 { -q } else { q };
+        (2.0 * q.y.atan2(q.w)).to_degrees()
+    }
+
+    #[test]
+    fn registering_frame_0s_layout_undoes_a_turn_about_the_limb() {
+        let markers = flat_limb_markers();
         assert!(markers.len() >= 30);
         // The limb has not moved, but is rebuilt; the last pose is 8° off
         // about it (what rebuilds of a near-cylinder let accumulate).
@@ -675,19 +681,7 @@ mod tests {
 
     #[test]
     fn a_registration_far_off_about_the_limb_is_started_again_about_the_bone() {
-        let frame0 = flat_limb(60, 48, 0.0);
-        let normals = vertex_normals(&frame0.positions, &frame0.triangles);
-        let markers: Vec<Marker> = (0..frame0.positions.len())
-            .filter(|v| (v / 48) % 6 == 3 && v % 5 == 0 && (10..50).contains(&(v / 48)))
-            .map(|v| Marker {
-                location: None,
-                layout0: frame0.positions[v],
-                normal0: normals[v],
-                current: frame0.positions[v],
-                local_sum: Vec3::ZERO,
-                local_count: 0,
-            })
-            .collect();
+        let markers = flat_limb_markers();
         let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
         // The limb has not moved, but the prediction is 30° off about it.
         let rebuilt = flat_limb(53, 41, 0.05);

@@ -21,6 +21,17 @@
 //! is then the joint's own segment's pose (its parent's for an end joint).
 //! Joints without a pose on either side keep the pair model.
 //!
+//! A pose can be lost while its fit looks sound: on a mesh rebuilt every
+//! frame each cluster is registered from the shape the last frame saw, so
+//! its pose random-walks, and over a take it ends far from the limb (on
+//! the capture-like every-frame takes the poses alone were 5–8× worse than
+//! the pairs alone). Each pose carries two centres, its joint's and its
+//! child's, and the pairs estimate both independently of it: a pose more
+//! than 3 % of body size from the pairs at both joints weighs less
+//! ([`POSE_DEPARTURE_TOLERANCE`] halves it), and hands the joint's rotation
+//! to the pairs' frame. One joint alone disagreeing is more likely its
+//! pair's error, and changes nothing.
+//!
 //! The joint's confidence is its points' worst (the better of that and its
 //! poses' where poses carry it, lowered as the two estimates disagree: 2 %
 //! of body size halves it), lowered when a bone's length leaves its frame-0
@@ -39,6 +50,10 @@ use crate::anchored::{BodySize, falloff};
 
 /// Relative bone-length change that halves a joint's confidence.
 const BONE_LENGTH_TOLERANCE: f32 = 0.1;
+
+/// Distance, as a share of body size, between a segment pose's centres and
+/// the pairs' at both of its joints that halves its weight (52 mm at 1.75 m).
+const POSE_DEPARTURE_TOLERANCE: f32 = 0.03;
 
 /// Distance between the pairs' and the segments' estimates of a centre, as
 /// a share of body size, that halves the joint's confidence (35 mm at 1.75 m).
@@ -156,8 +171,9 @@ pub fn offset_centroid(
             );
         }
     }
-    let mut positions: HashMap<Entity, (Vec3, Option<Quat>)> = HashMap::new();
-    let mut pose_confidence: HashMap<Entity, f32> = HashMap::new();
+    // The pairs' estimate of every centre: the midpoint with the frame-0
+    // offset turned by the segment frame.
+    let mut by_pairs: HashMap<Entity, (Vec3, Option<Quat>)> = HashMap::new();
     for (entity, _, _, _, _) in &joints {
         let (Some(pose), Some(reference)) = (poses.get(&entity), references.get(&entity)) else {
             continue;
@@ -174,17 +190,45 @@ pub fn offset_centroid(
                 .map(|a| Quat::from_rotation_arc(reference.axis, a)),
         };
         let position = pose.midpoint + rotation.unwrap_or(Quat::IDENTITY) * reference.offset;
+        by_pairs.insert(entity, (position, rotation));
+    }
+    let agreement = pose_agreement(
+        &segment_poses,
+        &references,
+        &by_pairs,
+        &child_of,
+        body.map(|b| POSE_DEPARTURE_TOLERANCE * b.0),
+    );
+    let mut positions: HashMap<Entity, (Vec3, Option<Quat>)> = HashMap::new();
+    let mut pose_confidence: HashMap<Entity, f32> = HashMap::new();
+    for (entity, _, _, _, _) in &joints {
+        let (Some(pose), Some(reference), Some(&(position, rotation))) = (
+            poses.get(&entity),
+            references.get(&entity),
+            by_pairs.get(&entity),
+        ) else {
+            continue;
+        };
         let carried = carried_by_poses(
             entity,
             reference.centre,
             &segment_poses,
+            &agreement,
             &parent_of,
             &child_of,
         );
         match carried {
             Some((carried_position, pose_rotation, confidence)) => {
-                // Two estimates with independent errors (the pairs' points,
-                // the segments' clusters): their confidence-weighted mean.
+                // A pose that left the pairs hands the rotation to their frame.
+                let pose_rotation = match (
+                    pose_rotation,
+                    rotation.filter(|_| reference.frame.is_some()),
+                ) {
+                    (Some((q, agrees)), Some(pairs)) => {
+                        Some(pairs.slerp(q, rotation_share(agrees)).normalize())
+                    }
+                    (q, _) => q.map(|(q, _)| q),
+                };
                 let (w_pair, w_pose) = (pose.confidence.max(1e-3), confidence.max(1e-3));
                 let mean = (position * w_pair + carried_position * w_pose) / (w_pair + w_pose);
                 let disagreement = position.distance(carried_position);
@@ -237,35 +281,90 @@ pub fn offset_centroid(
     }
 }
 
+/// The share of a pose's rotation in its joint's, from its
+/// [`pose_agreement`]: all of it while the pose is within the tolerance at
+/// one of its joints (agreement ½ or more), none once it is 1.8 tolerances
+/// off at both (0.1), in between linearly. The pose's rotation pins the turn
+/// about the bone that a pair's axis sees poorly, so it is kept as long as
+/// the pose itself is; a soft share would mix the pairs' error in on every
+/// frame.
+fn rotation_share(agreement: f32) -> f32 {
+    ((agreement - 0.1) / 0.4).clamp(0.0, 1.0)
+}
+
+/// How far each segment pose agrees with the pairs (0..1, by [`falloff`]
+/// of the nearer of its two joints' disagreements over `tolerance`): the
+/// pose carries the centres of the joint it starts at and of its child, and
+/// one that lost both has left the limb its pairs see (registered from the
+/// last frame's shape on a mesh rebuilt every frame, a pose random-walks).
+/// Each end alone may be a pair's error; both at once is the pose's. All 1
+/// without a body size.
+fn pose_agreement(
+    poses: &Query<&SegmentPose>,
+    references: &HashMap<Entity, JointReference>,
+    by_pairs: &HashMap<Entity, (Vec3, Option<Quat>)>,
+    child_of: &HashMap<Entity, (usize, Entity)>,
+    tolerance: Option<f32>,
+) -> HashMap<Entity, f32> {
+    let mut out = HashMap::new();
+    let Some(tolerance) = tolerance.filter(|t| *t > 0.0) else {
+        return out;
+    };
+    for (&joint, reference) in references {
+        let Ok(pose) = poses.get(joint) else {
+            continue;
+        };
+        let departure = |entity: Entity, centre0: Vec3| {
+            by_pairs
+                .get(&entity)
+                .map(|(p, _)| pose.apply(centre0).distance(*p))
+        };
+        let here = departure(joint, reference.centre);
+        let there = child_of
+            .get(&joint)
+            .and_then(|(_, c)| departure(*c, references.get(c)?.centre));
+        let nearer = match (here, there) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => continue,
+        };
+        out.insert(joint, falloff(nearer / tolerance));
+    }
+    out
+}
+
 /// The centre as the segment poses on either side of the joint carry it
 /// (its own segment's, and its parent's when the joint is the parent's
-/// first child), weighted by their confidence; with the joint's own
-/// segment's rotation (its parent's for an end joint) and the best pose
-/// confidence. `None` when no pose touches the joint.
+/// first child), weighted by their confidence and their [`pose_agreement`];
+/// with the joint's own segment's rotation (its parent's for an end joint)
+/// and that pose's agreement, and the best weight. `None` when no pose
+/// touches the joint.
 fn carried_by_poses(
     joint: Entity,
     centre0: Vec3,
     poses: &Query<&SegmentPose>,
+    agreement: &HashMap<Entity, f32>,
     parent_of: &HashMap<Entity, Entity>,
     child_of: &HashMap<Entity, (usize, Entity)>,
-) -> Option<(Vec3, Option<Quat>, f32)> {
-    let own = poses.get(joint).ok();
+) -> Option<(Vec3, Option<(Quat, f32)>, f32)> {
+    let agrees = |e: Entity| agreement.get(&e).copied().unwrap_or(1.0);
+    let own = poses.get(joint).ok().map(|p| (p, agrees(joint)));
     let parent = parent_of
         .get(&joint)
         .filter(|p| child_of.get(p).is_some_and(|&(_, c)| c == joint))
-        .and_then(|p| poses.get(*p).ok());
+        .and_then(|p| Some((poses.get(*p).ok()?, agrees(*p))));
     let (mut sum, mut weight, mut best) = (Vec3::ZERO, 0.0f32, 0.0f32);
-    for pose in own.iter().chain(parent.iter()) {
+    for (pose, agrees) in own.iter().chain(parent.iter()) {
         // A lost pose still counts a little, so that a joint is never left without a centre.
-        let w = pose.confidence.max(1e-3);
+        let w = (pose.confidence * agrees).max(1e-3);
         sum += pose.apply(centre0) * w;
         weight += w;
-        best = best.max(pose.confidence);
+        best = best.max(pose.confidence * agrees);
     }
     if weight <= 0.0 {
         return None;
     }
-    let rotation = own.or(parent).map(|p| p.rotation);
+    let rotation = own.or(parent).map(|(p, a)| (p.rotation, a));
     Some((sum / weight, rotation, best))
 }
 
@@ -410,5 +509,57 @@ mod tests {
         arm.frame(shift);
         let shoulder = arm.joint(arm.shoulder).position;
         assert!(shoulder.distance(SHOULDER + shift) < 1e-4, "{shoulder}");
+    }
+
+    #[test]
+    fn a_pose_that_left_the_pairs_at_both_joints_hands_them_the_centre() {
+        let mut arm = Arm::new();
+        arm.world.insert_resource(BodySize(1.75));
+        arm.schedule.run(&mut arm.world);
+        // The pairs stay; the upper arm's pose says the whole arm moved
+        // 20 cm (11 tolerances) and turned: it is off at both of its joints.
+        let turn = Quat::from_rotation_x(0.4);
+        let lost = SegmentPose {
+            rotation: turn,
+            translation: Vec3::new(0.0, 0.2, 0.0) + SHOULDER - turn * SHOULDER,
+            residual: 0.0,
+            confidence: 1.0,
+        };
+        arm.world.entity_mut(arm.shoulder).insert(lost);
+        arm.frame(Vec3::ZERO);
+        let shoulder = arm.joint(arm.shoulder);
+        // (It still counts a thousandth: a lost pose's floor.)
+        assert!(
+            shoulder.position.distance(SHOULDER) < 1e-3,
+            "{}",
+            shoulder.position
+        );
+        let elbow = arm.joint(arm.elbow).position;
+        assert!(elbow.distance(ELBOW) < 1e-3, "{elbow}");
+        // The rotation is the pairs' frame's (they did not turn), not the pose's.
+        let rotation = shoulder.rotation.expect("the shoulder has a bone");
+        assert!(rotation.angle_between(Quat::IDENTITY) < 1e-3, "{rotation}");
+        assert!(shoulder.flagged, "the two estimates disagree");
+
+        // Turned about the elbow instead, the pose is off at the shoulder
+        // only (14 cm): the pair there may be what is wrong, so the centre
+        // stays the mean of the two, and the rotation the pose's.
+        let turn = Quat::from_rotation_y(0.5);
+        let about_elbow = SegmentPose {
+            rotation: turn,
+            translation: ELBOW - turn * ELBOW,
+            residual: 0.0,
+            confidence: 1.0,
+        };
+        arm.world.entity_mut(arm.shoulder).insert(about_elbow);
+        arm.frame(Vec3::ZERO);
+        let shoulder = arm.joint(arm.shoulder);
+        let expected = (SHOULDER + about_elbow.apply(SHOULDER)) / 2.0;
+        assert!(
+            shoulder.position.distance(expected) < 1e-4,
+            "{}",
+            shoulder.position
+        );
+        assert_eq!(shoulder.rotation, Some(turn));
     }
 }

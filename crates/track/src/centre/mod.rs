@@ -9,4 +9,6 @@ mod offset;
 
 pub use functional::{FunctionalCentre, MIN_CONDITION, functional_centre};
 pub use jumps::{JUMP_TOLERANCE, JumpState, jump_confidence};
-pub use offset::{JointReference, OffsetCentroidPlugin, offset_centroid};
+pub use offset::{
+    JointReference, OffsetCentroidPlugin, POSE_DEPARTURE_TOLERANCE, offset_centroid, pose_lost,
+};

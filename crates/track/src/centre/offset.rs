@@ -53,7 +53,15 @@ const BONE_LENGTH_TOLERANCE: f32 = 0.1;
 
 /// Distance, as a share of body size, between a segment pose's centres and
 /// the pairs' at both of its joints that halves its weight (52 mm at 1.75 m).
-const POSE_DEPARTURE_TOLERANCE: f32 = 0.03;
+pub const POSE_DEPARTURE_TOLERANCE: f32 = 0.03;
+
+/// Whether a pose `departure` (mesh units) from the pairs at the nearer of
+/// its two joints leaves the joint's rotation wholly to the pairs (see
+/// [`rotation_share`]): the pose is lost.
+#[must_use]
+pub fn pose_lost(departure: f32, body_size: f32) -> bool {
+    rotation_share(falloff(departure / (POSE_DEPARTURE_TOLERANCE * body_size))) <= 0.0
+}
 
 /// Distance between the pairs' and the segments' estimates of a centre, as
 /// a share of body size, that halves the joint's confidence (35 mm at 1.75 m).

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 
 use bevy_ecs::prelude::*;
-use glam::{DQuat, DVec3, Vec3};
+use glam::{DQuat, DVec3, Quat, Vec3};
 use voltrack_core::{
     CalibratedCentre, JointLocator, JointPairs, Mesh, MeshFrame, ParentJoint, PointPair,
     SegmentPose, SequenceClock, SurfaceLocation, TopologyKey, TrackSettings,
@@ -58,6 +58,8 @@ pub struct Cluster {
     pub centroid0: Vec3,
     /// The bone's direction on frame 0 (unit; zero for a bone of no length).
     pub axis0: Vec3,
+    /// The joint's and the child's centres on frame 0.
+    pub centres0: [Vec3; 2],
     /// The last poses, newest first (at most [`super::pose::PREDICTION_FRAMES`]).
     pub history: Vec<RigidMotion>,
     /// The last robust fit.
@@ -277,6 +279,7 @@ fn build_clusters(
                 markers,
                 centroid0,
                 axis0: (bone.end - bone.start).normalize_or_zero(),
+                centres0: [bone.start, bone.end],
                 history: Vec::new(),
                 fit: None,
                 record: PoseRecord::default(),
@@ -340,6 +343,54 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_l
         marker.local_sum = Vec3::ZERO;
         marker.local_count = 0;
     }
+}
+
+/// Where the pairs put a lost segment: when the last pose is so far from
+/// the joints' last centres at both ends that the Centroid stage took
+/// neither its centres nor its rotation ([`crate::centre::pose_lost`]), the
+/// pose that carries the frame-0 bone onto the last centres, turned about
+/// it as the joint's last rotation (the pairs' frame, then). A pose
+/// registered from the last frame's shape random-walks when every frame is
+/// rebuilt, and left alone a lost one never comes back; the registration
+/// then starts from this, with frame 0's layout. `None` while the pose
+/// holds, or without both centres.
+fn reseat(cluster: &Cluster, joints: &JointQuery<'_, '_>, body_size: f32) -> Option<RigidMotion> {
+    let (_, here, ..) = joints.get(cluster.joint).ok()?;
+    let (_, there, ..) = joints.get(cluster.child).ok()?;
+    reseat_between(cluster, here, there, body_size)
+}
+
+/// [`reseat`] with the segment's joint (`here`) and child (`there`) at hand.
+fn reseat_between(
+    cluster: &Cluster,
+    here: &JointLocator,
+    there: &JointLocator,
+    body_size: f32,
+) -> Option<RigidMotion> {
+    let last = cluster.history.first()?;
+    let [c0, c1] = cluster.centres0;
+    let departure = last
+        .apply(c0)
+        .distance(here.position)
+        .min(last.apply(c1).distance(there.position));
+    if !crate::centre::pose_lost(departure, body_size) {
+        return None;
+    }
+    let turn = here.rotation.unwrap_or_else(|| last.rotation_f32());
+    // The centres' bone, exactly: the pairs' frame follows their midpoints.
+    let bone = turn * (c1 - c0);
+    let rotation = (Quat::from_rotation_arc(
+        bone.try_normalize()?,
+        (there.position - here.position).try_normalize()?,
+    ) * turn)
+        .normalize();
+    let mid0 = 0.5 * (c0 + c1);
+    let mid = 0.5 * (here.position + there.position);
+    let motion = RigidMotion {
+        rotation: rotation.as_dquat(),
+        translation: (mid - rotation * mid0).as_dvec3(),
+    };
+    motion.is_finite().then_some(motion)
 }
 
 /// How far, in degrees, a registration may end from its prediction before
@@ -533,6 +584,18 @@ pub fn track_segments(
             index: &index.0,
         };
         for cluster in &mut state.clusters {
+            if let Some(pose) = reseat(cluster, &joints, body_size) {
+                tracing::debug!(
+                    "frame {}: segment `{}` left its joints' pairs; registered again from them",
+                    mesh.frame_index,
+                    joints.get(cluster.joint).map_or("?", |j| j.1.name.as_str())
+                );
+                cluster.history = vec![pose];
+                for marker in &mut cluster.markers {
+                    marker.local_sum = Vec3::ZERO;
+                    marker.local_count = 0;
+                }
+            }
             register(cluster, &surface, body_size, from_last);
         }
     } else {
@@ -661,6 +724,7 @@ mod tests {
                     .collect(),
                 centroid0: Vec3::ZERO,
                 axis0: Vec3::Y,
+                centres0: [Vec3::ZERO, Vec3::Y],
                 history: vec![turned],
                 fit: None,
                 record: PoseRecord::default(),
@@ -709,11 +773,58 @@ mod tests {
             markers: markers.clone(),
             centroid0: Vec3::ZERO,
             axis0: Vec3::Y,
+            centres0: [Vec3::ZERO, Vec3::Y],
             history: vec![predicted],
             fit: None,
             record: PoseRecord::default(),
         };
         let again = restart_about_axis(&cluster, &starts, predicted, plain, &surface, body_size);
         assert!(angle(&again) < 1.0, "{}", angle(&again));
+    }
+
+    #[test]
+    fn a_pose_lost_at_both_joints_is_reseated_where_the_pairs_put_them() {
+        let body_size = 1.75;
+        let (c0, c1) = (Vec3::new(0.0, 1.4, 0.0), Vec3::new(0.3, 1.4, 0.0));
+        let joint_at = |position: Vec3, rotation: Quat| JointLocator {
+            position,
+            rotation: Some(rotation),
+            ..JointLocator::new("joint", 0)
+        };
+        // The arm moved 5 cm and swung 30° down about the shoulder; its
+        // twist is the pairs' frame's.
+        let swing = Quat::from_rotation_z(-30f32.to_radians());
+        let here = joint_at(c0 + Vec3::new(0.05, 0.0, 0.0), swing);
+        let there = joint_at(here.position + swing * (c1 - c0), swing);
+        let cluster_after = |last: RigidMotion| Cluster {
+            joint: Entity::PLACEHOLDER,
+            child: Entity::PLACEHOLDER,
+            markers: Vec::new(),
+            centroid0: 0.5 * (c0 + c1),
+            axis0: Vec3::X,
+            centres0: [c0, c1],
+            history: vec![last],
+            fit: None,
+            record: PoseRecord::default(),
+        };
+        // The last pose random-walked 20 cm away (11 % of body size).
+        let lost = RigidMotion {
+            rotation: DQuat::IDENTITY,
+            translation: DVec3::new(0.0, -0.2, 0.1),
+        };
+        let pose = reseat_between(&cluster_after(lost), &here, &there, body_size)
+            .expect("lost at both joints");
+        assert!(pose.apply(c0).distance(here.position) < 1e-4);
+        assert!(pose.apply(c1).distance(there.position) < 1e-4);
+        assert!(pose.rotation_f32().angle_between(swing) < 1e-3);
+        // A pose that agrees at the shoulder, though 20 cm off at the
+        // elbow (the elbow's pair may be what is off), is kept.
+        let about_shoulder = RigidMotion::about(
+            c0.as_dvec3(),
+            DQuat::from_rotation_z(-70f64.to_radians()),
+            DVec3::new(0.05, 0.0, 0.0),
+        );
+        assert!(about_shoulder.apply(c1).distance(there.position) > 0.15);
+        assert!(reseat_between(&cluster_after(about_shoulder), &here, &there, body_size).is_none());
     }
 }

@@ -56,8 +56,9 @@ const BONE_LENGTH_TOLERANCE: f32 = 0.1;
 pub const POSE_DEPARTURE_TOLERANCE: f32 = 0.03;
 
 /// Whether a pose `departure` (mesh units) from the pairs at the nearer of
-/// its two joints leaves the joint's rotation wholly to the pairs (see
-/// [`rotation_share`]): the pose is lost.
+/// its two joints leaves the joint's rotation wholly to the pairs (1.8
+/// [`POSE_DEPARTURE_TOLERANCE`]s, where the pose's weight is a tenth): the
+/// pose is lost.
 #[must_use]
 pub fn pose_lost(departure: f32, body_size: f32) -> bool {
     rotation_share(falloff(departure / (POSE_DEPARTURE_TOLERANCE * body_size))) <= 0.0

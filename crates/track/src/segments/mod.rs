@@ -18,6 +18,11 @@
 //!   shape the last frame saw). A registration that ends more than 8° from
 //!   its prediction started far off and may have settled turned about the
 //!   limb: it is started again turned about the bone, and the best fit kept.
+//!   A pose that ended far from its joints' centres at both ends (the
+//!   Centroid stage took neither its centres nor its rotation: see
+//!   [`crate::centre::pose_lost`]) is registered again from where the pairs
+//!   put those centres, with frame 0's layout: on a mesh rebuilt every
+//!   frame a pose random-walks, and a lost one would not come back.
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from

@@ -24,7 +24,7 @@
 //! A pose can be lost while its fit looks sound: on a mesh rebuilt every
 //! frame each cluster is registered from the shape the last frame saw, so
 //! its pose random-walks, and over a take it ends far from the limb (on
-//! the capture-like every-frame takes the poses alone were 5–8× worse than
+//! the capture-like every-frame takes the poses alone were 4–8× worse than
 //! the pairs alone). Each pose carries two centres, its joint's and its
 //! child's, and the pairs estimate both independently of it: a pose more
 //! than 3 % of body size from the pairs at both joints weighs less

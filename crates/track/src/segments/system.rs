@@ -401,6 +401,28 @@ pub const RESTART_DEPARTURE_DEG: f64 = 8.0;
 /// from.
 const RESTART_TURNS_DEG: [f64; 6] = [-30.0, -20.0, -10.0, 10.0, 20.0, 30.0];
 
+/// How much better than the best so far a restart's residual must be: a
+/// restart that ends more than [`RESTART_DEPARTURE_DEG`] further from the
+/// prediction than the registration it questions (`departure`, radians)
+/// is another fit of a near-cylinder, a turn the prediction did not see,
+/// and must fit clearly better ([`FAR_RESTART_RESIDUAL`]); one nearer
+/// merely better. (At a contact, a forearm's restart 53° from a sound
+/// prediction fitted 10 % better than the registration 11° from it, and
+/// held the pose 50° off for the rest of the take.)
+fn residual_share(fit: &PoseFit, predicted: &RigidMotion, departure: f64) -> f32 {
+    let angle = fit.motion.after(&predicted.inverse()).angle_rad();
+    if angle > departure + RESTART_DEPARTURE_DEG.to_radians() {
+        FAR_RESTART_RESIDUAL
+    } else {
+        1.0
+    }
+}
+
+/// The share of the best residual a restart far beyond the registration
+/// it questions must fit under: two standard deviations of an RMS residual
+/// over 40 markers.
+const FAR_RESTART_RESIDUAL: f32 = 0.8;
+
 /// The markers a registration kept, and the robust fit of their layout
 /// (at `starts`) onto them.
 fn snapped_fit(
@@ -424,7 +446,9 @@ fn snapped_fit(
 /// and which was then far off), it is started again from the prediction
 /// turned about the bone by each of [`RESTART_TURNS_DEG`], and the one
 /// whose markers fit their layout best is kept, among those that keep
-/// nearly as many markers (19 in 20).
+/// nearly as many markers (19 in 20); one that ends much further from the
+/// prediction than the registration did must fit clearly better
+/// ([`residual_share`]).
 fn restart_about_axis(
     cluster: &Cluster,
     starts: &[Vec3],
@@ -458,7 +482,7 @@ fn restart_about_axis(
         );
         if let Some((kept, fit)) = snapped_fit(starts, &snaps, body_size)
             && kept * 20 >= kept_best * 19
-            && fit.residual < residual_best
+            && fit.residual < residual_best * residual_share(&fit, &predicted, departure)
         {
             (kept_best, residual_best, chosen) = (kept, fit.residual, snaps);
         }
@@ -826,5 +850,30 @@ mod tests {
         );
         assert!(about_shoulder.apply(c1).distance(there.position) > 0.15);
         assert!(reseat_between(&cluster_after(about_shoulder), &here, &there, body_size).is_none());
+    }
+
+    #[test]
+    fn a_restart_far_beyond_the_registration_it_questions_must_fit_clearly_better() {
+        let predicted = RigidMotion::IDENTITY;
+        let fit_at = |deg: f64| PoseFit {
+            motion: RigidMotion {
+                rotation: DQuat::from_rotation_y(deg.to_radians()),
+                translation: DVec3::ZERO,
+            },
+            residual: 0.003,
+            inlier_share: 1.0,
+            scale: 0.003,
+        };
+        // The registration ended 11° from its prediction.
+        let departure = 11f64.to_radians();
+        // A restart that ends about as far (or nearer) wins on any better fit.
+        assert_eq!(residual_share(&fit_at(12.0), &predicted, departure), 1.0);
+        assert_eq!(residual_share(&fit_at(-3.0), &predicted, departure), 1.0);
+        // One 53° from the prediction is another fit of the cylinder.
+        assert_eq!(
+            residual_share(&fit_at(53.0), &predicted, departure),
+            FAR_RESTART_RESIDUAL
+        );
+        assert!(FAR_RESTART_RESIDUAL < 0.9);
     }
 }

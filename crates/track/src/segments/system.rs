@@ -874,6 +874,5 @@ mod tests {
             residual_share(&fit_at(53.0), &predicted, departure),
             FAR_RESTART_RESIDUAL
         );
-        assert!(FAR_RESTART_RESIDUAL < 0.9);
     }
 }

@@ -71,6 +71,9 @@ pub struct AngleSeries {
     pub velocity_deg_s: Vec<f64>,
     /// Frames where a joint or point the angle uses was gap-filled.
     pub filled: Vec<bool>,
+    /// Frames where a joint the angle uses is flagged (below the tracker's
+    /// confidence threshold): the angle is unsure there.
+    pub flagged: Vec<bool>,
 }
 
 /// What the angles are computed from; `[joint][frame]` everywhere.
@@ -90,6 +93,8 @@ pub struct AngleInput {
     pub rotations: Vec<Option<Vec<Quat>>>,
     /// Gap-filled frames of each joint (centre or pair).
     pub filled: Vec<Vec<bool>>,
+    /// Flagged frames of each joint (empty: none).
+    pub flagged: Vec<Vec<bool>>,
     /// The vertical direction.
     pub up: Vec3,
 }
@@ -139,6 +144,11 @@ impl AngleInput {
                         .collect()
                 })
                 .collect(),
+            flagged: run
+                .joints
+                .iter()
+                .map(|j| j.keyframes[..n].iter().map(|k| k.flagged).collect())
+                .collect(),
             up: Vec3::Y,
         }
     }
@@ -159,11 +169,12 @@ pub fn joint_angles(input: &AngleInput) -> Vec<AngleSeries> {
             continue;
         };
         let role = role_of(&input.names, skeleton, j);
-        let filled_of = |ids: &[usize]| -> Vec<bool> {
+        // Whether any of the joints `ids` is marked at each frame.
+        let any_of = |marks: &[Vec<bool>], ids: &[usize]| -> Vec<bool> {
             (0..n)
                 .map(|t| {
                     ids.iter()
-                        .any(|&i| input.filled.get(i).is_some_and(|f| f.get(t) == Some(&true)))
+                        .any(|&i| marks.get(i).is_some_and(|f| f.get(t) == Some(&true)))
                 })
                 .collect()
         };
@@ -178,7 +189,8 @@ pub fn joint_angles(input: &AngleInput) -> Vec<AngleSeries> {
                 anatomy,
                 velocity_deg_s: velocity(&input.times_s, &degrees),
                 degrees,
-                filled: filled_of(ids),
+                filled: any_of(&input.filled, ids),
+                flagged: any_of(&input.flagged, ids),
             });
         };
         if let Some(p) = parent(j) {
@@ -417,21 +429,24 @@ fn role_of(names: &[String], skeleton: &Skeleton, j: usize) -> Option<&'static s
     roles.get(depth).copied()
 }
 
-/// `angles.csv`: `frame,time,joint,angle,anatomy,degrees,velocity_deg_s,filled`, frame-major.
+/// `angles.csv`: `frame,time,joint,angle,anatomy,degrees,velocity_deg_s,filled,flag`,
+/// frame-major; `flag` is 1 where a joint the angle uses is flagged.
 #[must_use]
 pub fn angles_csv(series: &[AngleSeries], frames: &[usize], times_s: &[f64]) -> String {
-    let mut out = String::from("frame,time,joint,angle,anatomy,degrees,velocity_deg_s,filled\n");
+    let mut out =
+        String::from("frame,time,joint,angle,anatomy,degrees,velocity_deg_s,filled,flag\n");
     for (i, (&frame, &time)) in frames.iter().zip(times_s).enumerate() {
         for s in series {
             let _ = writeln!(
                 out,
-                "{frame},{time},{},{},{},{},{},{}",
+                "{frame},{time},{},{},{},{},{},{},{}",
                 s.joint,
                 s.kind.label(),
                 s.anatomy.as_deref().unwrap_or(""),
                 s.degrees[i],
                 s.velocity_deg_s[i],
-                u8::from(s.filled[i])
+                u8::from(s.filled[i]),
+                u8::from(s.flagged.get(i).copied().unwrap_or(false))
             );
         }
     }

@@ -1,7 +1,7 @@
 //! The angle definitions on poses whose angles are known by construction.
 
 use glam::{Quat, Vec3};
-use voltrack_export::{AngleInput, AngleKind, Skeleton, joint_angles};
+use voltrack_export::{AngleInput, AngleKind, Skeleton, angles_csv, joint_angles};
 
 /// A right arm (shoulder → elbow → wrist) and a left shoulder with an elbow, over
 /// three frames: elbow bent 0°, 45°, 90°; the upper arm raised forward 0°, 30°, 60°;
@@ -59,6 +59,7 @@ fn arm() -> AngleInput {
         pairs: pairs.into_iter().map(Some).collect(),
         rotations: vec![None; 5],
         filled: vec![vec![false, true, false]; 5],
+        flagged: Vec::new(),
         up: Vec3::Y,
     }
 }
@@ -133,4 +134,37 @@ fn names_without_anatomy_still_get_the_skeleton_angles() {
     close(&flexion.degrees, &[0.0, 45.0, 90.0]);
     // No left/right in the names: no plane of elevation.
     assert!(angles.iter().all(|s| s.kind != AngleKind::PlaneOfElevation));
+}
+
+#[test]
+fn an_angle_is_flagged_where_a_joint_it_uses_is() {
+    let mut input = arm();
+    // The right wrist (joint 2) is unsure on frame 2 only; the left arm is sure.
+    input.flagged = vec![vec![false; 3]; 5];
+    input.flagged[2][2] = true;
+    let angles = joint_angles(&input);
+    // The elbow's flexion and pronation use the wrist; the shoulder's
+    // elevation uses the shoulder and the elbow only.
+    assert_eq!(
+        series(&angles, "right_elbow", AngleKind::Flexion).flagged,
+        [false, false, true]
+    );
+    assert_eq!(
+        series(&angles, "right_elbow", AngleKind::AxialRotation).flagged,
+        [false, false, true]
+    );
+    assert_eq!(
+        series(&angles, "right_shoulder", AngleKind::Elevation).flagged,
+        [false; 3]
+    );
+    // And `angles.csv` says so in its `flag` column.
+    let csv = angles_csv(&angles, &[0, 1, 2], &input.times_s);
+    assert!(csv.starts_with("frame,time,joint,angle,anatomy,degrees,velocity_deg_s,filled,flag\n"));
+    let flexion_rows: Vec<&str> = csv
+        .lines()
+        .filter(|l| l.contains(",right_elbow,flexion,"))
+        .collect();
+    assert_eq!(flexion_rows.len(), 3);
+    assert!(flexion_rows[..2].iter().all(|l| l.ends_with(",0")));
+    assert!(flexion_rows[2].ends_with(",1"), "{}", flexion_rows[2]);
 }

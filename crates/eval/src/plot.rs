@@ -154,6 +154,33 @@ pub fn write_line_chart(
     axes: (&str, &str),
     series: &[Series],
 ) -> Result<(), EvalError> {
+    write_line_chart_with_spans(path, title, axes, series, &Spans::default())
+}
+
+/// Stretches of the x axis shaded behind the lines, with one legend entry
+/// (the frames a tracker flagged as unsure, say).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Spans {
+    /// Legend text.
+    pub label: String,
+    /// `(start, end)` along x, in order.
+    pub ranges: Vec<(f64, f64)>,
+}
+
+/// The shade of [`Spans`]: a light orange that no line colour is.
+pub const SPAN_COLOUR: Colour = RGBColor(253, 224, 190);
+
+/// [`write_line_chart`] with `spans` shaded behind the lines.
+///
+/// # Errors
+/// As [`write_line_chart`].
+pub fn write_line_chart_with_spans(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    series: &[Series],
+    spans: &Spans,
+) -> Result<(), EvalError> {
     let fail = |what: String| EvalError::Plot {
         path: path.to_path_buf(),
         what,
@@ -163,7 +190,7 @@ pub fn write_line_chart(
     }
     let (width, height) = SIZE_PX;
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
-    draw(&mut pixels, title, axes, series).map_err(fail)?;
+    draw(&mut pixels, title, axes, series, spans).map_err(fail)?;
 
     write_atomic(path, |out| {
         let mut encoder = png::Encoder::new(out, width, height);
@@ -182,6 +209,7 @@ fn draw(
     title: &str,
     axes: (&str, &str),
     series: &[Series],
+    spans: &Spans,
 ) -> Result<(), String> {
     let text = |e: &dyn std::fmt::Display| e.to_string();
     let all = series.iter().flat_map(|s| s.points.iter());
@@ -221,6 +249,19 @@ fn draw(
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| text(&e))?;
+    if !spans.ranges.is_empty() {
+        let shade = SPAN_COLOUR.filled();
+        chart
+            .draw_series(
+                spans
+                    .ranges
+                    .iter()
+                    .map(|&(a, b)| Rectangle::new([(a, y_min), (b, y_max)], shade)),
+            )
+            .map_err(|e| text(&e))?
+            .label(spans.label.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 24, y + 6)], shade));
+    }
     for s in series {
         let colour = s.colour;
         chart
@@ -244,4 +285,49 @@ fn draw(
         .map_err(|e| text(&e))?;
     root.present().map_err(|e| text(&e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixels of a drawn chart that are exactly the span shade.
+    fn shaded_pixels(spans: &Spans) -> usize {
+        assert!(ensure_font());
+        let (width, height) = SIZE_PX;
+        let mut pixels = vec![0u8; width as usize * height as usize * 3];
+        let line = Series {
+            label: "angle".into(),
+            colour: RGBColor(31, 119, 180),
+            points: (0..=100)
+                .map(|i| (f64::from(i) * 0.1, f64::from(i)))
+                .collect(),
+        };
+        draw(
+            &mut pixels,
+            "chart",
+            ("time (s)", "angle (°)"),
+            &[line],
+            spans,
+        )
+        .unwrap();
+        let RGBColor(r, g, b) = SPAN_COLOUR;
+        pixels.chunks(3).filter(|p| p == &[r, g, b]).count()
+    }
+
+    #[test]
+    fn spans_are_shaded_behind_the_lines_and_only_where_given() {
+        assert_eq!(shaded_pixels(&Spans::default()), 0);
+        let one = shaded_pixels(&Spans {
+            label: "flagged".into(),
+            ranges: vec![(2.0, 3.0)],
+        });
+        let two = shaded_pixels(&Spans {
+            label: "flagged".into(),
+            ranges: vec![(2.0, 3.0), (6.0, 8.0)],
+        });
+        // A tenth of the plot's width is thousands of pixels; three tenths about three times as many.
+        assert!(one > 2_000, "{one}");
+        assert!(two > 2 * one, "{one} {two}");
+    }
 }

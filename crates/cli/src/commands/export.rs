@@ -10,7 +10,7 @@ use voltrack::export::{
     write_json, write_json_spilled,
 };
 use voltrack::io::Calibration;
-use voltrack_eval::plot::{Series, joint_file_name, write_line_chart};
+use voltrack_eval::plot::{Series, Spans, joint_file_name, write_line_chart_with_spans};
 
 /// `--export` formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -272,15 +272,59 @@ pub fn plot_angles(series: &[AngleSeries], times_s: &[f64], dir: &Path) -> Resul
             })
             .collect();
         let path = dir.join(joint_file_name(index, joint));
-        write_line_chart(
+        let flagged: Vec<bool> = (0..times_s.len())
+            .map(|i| {
+                series
+                    .iter()
+                    .filter(|s| s.joint == *joint)
+                    .any(|s| s.flagged.get(i) == Some(&true))
+            })
+            .collect();
+        write_line_chart_with_spans(
             &path,
             &format!("{joint}: joint angles"),
             ("time (s)", "angle (°)"),
             &lines,
+            &Spans {
+                label: "flagged: a joint it uses is unsure".to_owned(),
+                ranges: flagged_spans(&flagged, times_s),
+            },
         )?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// The time spans of runs of flagged frames, each frame reaching halfway to
+/// its neighbours (so a lone frame is a visible band), within the take.
+pub fn flagged_spans(flagged: &[bool], times_s: &[f64]) -> Vec<(f64, f64)> {
+    let n = flagged.len().min(times_s.len());
+    let half = |i: usize, j: usize| 0.5 * (times_s[i] + times_s[j]);
+    let mut spans = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if !flagged[i] {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && flagged[i] {
+            i += 1;
+        }
+        let (first, last) = (start, i - 1);
+        let before = if first > 0 {
+            half(first - 1, first)
+        } else {
+            times_s[first]
+        };
+        let after = if last + 1 < n {
+            half(last, last + 1)
+        } else {
+            times_s[last]
+        };
+        spans.push((before, after));
+    }
+    spans
 }
 
 fn plotters_colour(r: u8, g: u8, b: u8) -> voltrack_eval::plot::Colour {
@@ -424,4 +468,28 @@ fn read_truth(dir: &Path, calibration: &Calibration) -> Result<Trajectories> {
         }
     }
     Ok(Trajectories { joints })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::flagged_spans;
+
+    #[test]
+    fn flagged_runs_become_time_spans_halfway_to_their_neighbours() {
+        let times = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+        let flagged = [true, false, false, true, true, false];
+        let spans = flagged_spans(&flagged, &times);
+        assert_eq!(spans.len(), 2);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        // The first frame: from the take's start to halfway to the next.
+        assert!(
+            close(spans[0].0, 0.0) && close(spans[0].1, 0.05),
+            "{spans:?}"
+        );
+        assert!(
+            close(spans[1].0, 0.25) && close(spans[1].1, 0.45),
+            "{spans:?}"
+        );
+        assert!(flagged_spans(&[false; 6], &times).is_empty());
+    }
 }

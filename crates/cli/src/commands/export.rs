@@ -297,7 +297,7 @@ pub fn plot_angles(series: &[AngleSeries], times_s: &[f64], dir: &Path) -> Resul
 
 /// The time spans of runs of flagged frames, each frame reaching halfway to
 /// its neighbours (so a lone frame is a visible band), within the take.
-pub fn flagged_spans(flagged: &[bool], times_s: &[f64]) -> Vec<(f64, f64)> {
+fn flagged_spans(flagged: &[bool], times_s: &[f64]) -> Vec<(f64, f64)> {
     let n = flagged.len().min(times_s.len());
     let half = |i: usize, j: usize| 0.5 * (times_s[i] + times_s[j]);
     let mut spans = Vec::new();

@@ -480,6 +480,16 @@ mod tests {
         }
     }
 
+    /// A fully confident pose that turns by `turn` about `centre`, then moves by `shift`.
+    fn pose_about(centre: Vec3, turn: Quat, shift: Vec3) -> SegmentPose {
+        SegmentPose {
+            rotation: turn,
+            translation: shift + centre - turn * centre,
+            residual: 0.0,
+            confidence: 1.0,
+        }
+    }
+
     #[test]
     fn a_centre_is_the_confidence_weighted_mean_of_the_pairs_and_the_poses() {
         let mut arm = Arm::new();
@@ -488,12 +498,7 @@ mod tests {
         // The pairs say the arm moved 2 cm along x; the upper arm's pose says
         // 4 cm and a small turn. Both are fully confident.
         let turn = Quat::from_rotation_y(0.05);
-        let pose = SegmentPose {
-            rotation: turn,
-            translation: Vec3::new(0.04, 0.0, 0.0) + SHOULDER - turn * SHOULDER,
-            residual: 0.0,
-            confidence: 1.0,
-        };
+        let pose = pose_about(SHOULDER, turn, Vec3::new(0.04, 0.0, 0.0));
         arm.world.entity_mut(arm.shoulder).insert(pose);
         let shift = Vec3::new(0.02, 0.0, 0.0);
         arm.frame(shift);
@@ -527,13 +532,11 @@ mod tests {
         arm.schedule.run(&mut arm.world);
         // The pairs stay; the upper arm's pose says the whole arm moved
         // 20 cm (11 tolerances) and turned: it is off at both of its joints.
-        let turn = Quat::from_rotation_x(0.4);
-        let lost = SegmentPose {
-            rotation: turn,
-            translation: Vec3::new(0.0, 0.2, 0.0) + SHOULDER - turn * SHOULDER,
-            residual: 0.0,
-            confidence: 1.0,
-        };
+        let lost = pose_about(
+            SHOULDER,
+            Quat::from_rotation_x(0.4),
+            Vec3::new(0.0, 0.2, 0.0),
+        );
         arm.world.entity_mut(arm.shoulder).insert(lost);
         arm.frame(Vec3::ZERO);
         let shoulder = arm.joint(arm.shoulder);
@@ -554,12 +557,7 @@ mod tests {
         // only (14 cm): the pair there may be what is wrong, so the centre
         // stays the mean of the two, and the rotation the pose's.
         let turn = Quat::from_rotation_y(0.5);
-        let about_elbow = SegmentPose {
-            rotation: turn,
-            translation: ELBOW - turn * ELBOW,
-            residual: 0.0,
-            confidence: 1.0,
-        };
+        let about_elbow = pose_about(ELBOW, turn, Vec3::ZERO);
         arm.world.entity_mut(arm.shoulder).insert(about_elbow);
         arm.frame(Vec3::ZERO);
         let shoulder = arm.joint(arm.shoulder);

@@ -17,7 +17,9 @@
 //!   rebuilt every frame, where nothing rides the surface, registers the
 //!   shape the last frame saw). A registration that ends more than 8° from
 //!   its prediction started far off and may have settled turned about the
-//!   limb: it is started again turned about the bone, and the best fit kept.
+//!   limb: it is started again turned about the bone, and the best fit kept
+//!   (one that ends far beyond where the registration did must fit clearly
+//!   better).
 //!   A pose that ended far from its joints' centres at both ends (the
 //!   Centroid stage took neither its centres nor its rotation: see
 //!   [`crate::centre::pose_lost`]) is registered again from where the pairs

@@ -693,6 +693,37 @@ mod tests {
             .collect()
     }
 
+    /// The flat limb rebuilt with other rings and sectors (it has not
+    /// moved), and its index.
+    fn rebuilt_flat_limb() -> (MeshFrame, TriangleBvh) {
+        let rebuilt = flat_limb(53, 41, 0.05);
+        let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
+        (rebuilt, index)
+    }
+
+    /// A turn of `deg` about the limb's axis (y).
+    fn turn_about_limb(deg: f64) -> RigidMotion {
+        RigidMotion {
+            rotation: DQuat::from_rotation_y(deg.to_radians()),
+            translation: DVec3::ZERO,
+        }
+    }
+
+    /// A cluster along the limb (y) from the origin, whose last pose is `last`.
+    fn limb_cluster(markers: Vec<Marker>, last: RigidMotion) -> Cluster {
+        Cluster {
+            joint: Entity::PLACEHOLDER,
+            child: Entity::PLACEHOLDER,
+            markers,
+            centroid0: Vec3::ZERO,
+            axis0: Vec3::Y,
+            centres0: [Vec3::ZERO, Vec3::Y],
+            history: vec![last],
+            fit: None,
+            record: PoseRecord::default(),
+        }
+    }
+
     fn twist_deg(motion: &RigidMotion) -> f64 {
         let q = motion.rotation;
         let q = if q.w < 0.0 { -q } else { q };
@@ -705,16 +736,12 @@ mod tests {
         assert!(markers.len() >= 30);
         // The limb has not moved, but is rebuilt; the last pose is 8° off
         // about it (what rebuilds of a near-cylinder let accumulate).
-        let rebuilt = flat_limb(53, 41, 0.05);
-        let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
+        let (rebuilt, index) = rebuilt_flat_limb();
         let surface = Surface {
             mesh: &rebuilt,
             index: &index,
         };
-        let turned = RigidMotion {
-            rotation: DQuat::from_rotation_y(8f64.to_radians()),
-            translation: glam::DVec3::ZERO,
-        };
+        let turned = turn_about_limb(8.0);
         let body_size = 1.75;
         // The shape the last segment saw: frame 0's surface under the turned
         // pose, pulled back by it, as each marker's running mean holds it.
@@ -730,29 +757,20 @@ mod tests {
         // One rebuild of a cluster whose last pose is `turned`, as the
         // tracker registers it; the twist of the pose refitted after it.
         let twist_after_rebuild = |from_last: bool| {
-            let mut cluster = Cluster {
-                joint: Entity::PLACEHOLDER,
-                child: Entity::PLACEHOLDER,
-                markers: markers
-                    .iter()
-                    .zip(&seen)
-                    .map(|(m, &p)| Marker {
-                        location: Some(SurfaceLocation {
-                            triangle: 0,
-                            barycentric: Vec3::X,
-                        }),
-                        local_sum: p,
-                        local_count: 1,
-                        ..*m
-                    })
-                    .collect(),
-                centroid0: Vec3::ZERO,
-                axis0: Vec3::Y,
-                centres0: [Vec3::ZERO, Vec3::Y],
-                history: vec![turned],
-                fit: None,
-                record: PoseRecord::default(),
-            };
+            let riding = markers
+                .iter()
+                .zip(&seen)
+                .map(|(m, &p)| Marker {
+                    location: Some(SurfaceLocation {
+                        triangle: 0,
+                        barycentric: Vec3::X,
+                    }),
+                    local_sum: p,
+                    local_count: 1,
+                    ..*m
+                })
+                .collect();
+            let mut cluster = limb_cluster(riding, turned);
             register(&mut cluster, &surface, body_size, from_last);
             twist_deg(&refit(&mut cluster, body_size).unwrap().motion)
         };
@@ -772,16 +790,12 @@ mod tests {
         let markers = flat_limb_markers();
         let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
         // The limb has not moved, but the prediction is 30° off about it.
-        let rebuilt = flat_limb(53, 41, 0.05);
-        let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
+        let (rebuilt, index) = rebuilt_flat_limb();
         let surface = Surface {
             mesh: &rebuilt,
             index: &index,
         };
-        let predicted = RigidMotion {
-            rotation: DQuat::from_rotation_y(30f64.to_radians()),
-            translation: DVec3::ZERO,
-        };
+        let predicted = turn_about_limb(30.0);
         let body_size = 1.75;
         let angle = |snaps: &[Option<NormalSnap>]| {
             let (_, fit) = snapped_fit(&starts, snaps, body_size).unwrap();
@@ -791,17 +805,7 @@ mod tests {
         // there too, a little worse.
         let plain = registration(predicted, &starts, &markers, &surface, body_size);
         assert!(angle(&plain) > 10.0, "{}", angle(&plain));
-        let cluster = Cluster {
-            joint: Entity::PLACEHOLDER,
-            child: Entity::PLACEHOLDER,
-            markers: markers.clone(),
-            centroid0: Vec3::ZERO,
-            axis0: Vec3::Y,
-            centres0: [Vec3::ZERO, Vec3::Y],
-            history: vec![predicted],
-            fit: None,
-            record: PoseRecord::default(),
-        };
+        let cluster = limb_cluster(markers.clone(), predicted);
         let again = restart_about_axis(&cluster, &starts, predicted, plain, &surface, body_size);
         assert!(angle(&again) < 1.0, "{}", angle(&again));
     }
@@ -821,15 +825,10 @@ mod tests {
         let here = joint_at(c0 + Vec3::new(0.05, 0.0, 0.0), swing);
         let there = joint_at(here.position + swing * (c1 - c0), swing);
         let cluster_after = |last: RigidMotion| Cluster {
-            joint: Entity::PLACEHOLDER,
-            child: Entity::PLACEHOLDER,
-            markers: Vec::new(),
             centroid0: 0.5 * (c0 + c1),
             axis0: Vec3::X,
             centres0: [c0, c1],
-            history: vec![last],
-            fit: None,
-            record: PoseRecord::default(),
+            ..limb_cluster(Vec::new(), last)
         };
         // The last pose random-walked 20 cm away (11 % of body size).
         let lost = RigidMotion {
@@ -856,10 +855,7 @@ mod tests {
     fn a_restart_far_beyond_the_registration_it_questions_must_fit_clearly_better() {
         let predicted = RigidMotion::IDENTITY;
         let fit_at = |deg: f64| PoseFit {
-            motion: RigidMotion {
-                rotation: DQuat::from_rotation_y(deg.to_radians()),
-                translation: DVec3::ZERO,
-            },
+            motion: turn_about_limb(deg),
             residual: 0.003,
             inlier_share: 1.0,
             scale: 0.003,

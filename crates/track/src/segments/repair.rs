@@ -13,7 +13,10 @@
 //! point that was followed closely and landed further than
 //! [`REPAIR_TOLERANCE`] of body size from where the blend carries its last
 //! position is moved there, snapped with its normal turned the same way,
-//! anchored again, and flagged: it is inferred, not tracked.
+//! anchored again, and flagged: it is inferred, not tracked. A point
+//! whose partner the same rebuild threw that far is put back at half the
+//! tolerance ([`PARTNER_REPAIR_TOLERANCE`]): the rebuild that merged one
+//! point's limb with something rarely left the other point alone.
 //!
 //! The tolerance is for gross failures only. Tried with smaller ones, the
 //! segments' motion over one frame put points back worse than the
@@ -44,6 +47,13 @@ use crate::geometry::RigidMotion;
 /// distance at which the Centroid stage halves a joint's confidence when
 /// its pairs and its poses disagree).
 pub const REPAIR_TOLERANCE: f32 = 0.02;
+
+/// The tolerance, as a share of body size, for a point whose partner the
+/// same rebuild threw beyond [`REPAIR_TOLERANCE`] (17.5 mm at 1.75 m): the
+/// rebuild merged their limb with something, and a transfer that is off by
+/// this much beside a thrown partner is more likely thrown too than off by
+/// its own error of a few millimetres.
+pub const PARTNER_REPAIR_TOLERANCE: f32 = 0.01;
 
 /// How closely, as a share of body size, the segments must have carried a
 /// point between rebuilds (a running mean of the distance a frame, 3.5 mm
@@ -186,6 +196,7 @@ pub fn repair_jumps(
     // Frame 1 may start from the calibration's own anchors: not a transfer.
     let rebuilt = t > 1 && kept.topology != Some(mesh.topology);
     let gate = REPAIR_TOLERANCE * body.0;
+    let partner_gate = PARTNER_REPAIR_TOLERANCE * body.0;
     let follow = FOLLOW_TOLERANCE * body.0;
     let transfer = TransferSettings::for_body(body.0);
     // Index fresh on a rebuilt mesh: the anchored snap refreshed it.
@@ -212,18 +223,26 @@ pub fn repair_jumps(
             let Ok(mut pair) = pairs.get_mut(entity) else {
                 continue;
             };
-            for side in PairSide::BOTH {
-                let point = pair.get_mut(side);
-                let Some(memory) = kept.points.get_mut(&(entity, side)) else {
-                    continue;
-                };
+            // Where the segments carry each point, and whether they may.
+            let carried = PairSide::BOTH.map(|side| {
+                let memory = kept.points.get(&(entity, side))?;
                 let carry = Carry {
                     own,
                     parent,
                     share: memory.share(),
                 };
-                let expected = carry.point(point.previous);
-                if !rebuilt {
+                let point = pair.get(side);
+                let trusted = memory.seen >= FOLLOW_FRAMES && memory.missed <= follow;
+                Some((carry, carry.point(point.previous), trusted))
+            });
+            if !rebuilt {
+                for side in PairSide::BOTH {
+                    let (Some((carry, expected, _)), Some(memory)) =
+                        (carried[side as usize], kept.points.get_mut(&(entity, side)))
+                    else {
+                        continue;
+                    };
+                    let point = pair.get(side);
                     // Riding its triangle: how well the segments carry it,
                     // and how it shares their two motions.
                     let miss = expected.distance(point.current);
@@ -233,7 +252,7 @@ pub fn repair_jumps(
                         0.7 * memory.missed + 0.3 * miss
                     };
                     memory.seen += 1;
-                    if let (Some(a), Some(b)) = (own, parent) {
+                    if let (Some(a), Some(b)) = (carry.own, carry.parent) {
                         let moved = point.current - point.previous;
                         let with_own = a.apply(point.previous) - point.previous;
                         let with_parent = b.apply(point.previous) - point.previous;
@@ -242,16 +261,34 @@ pub fn repair_jumps(
                             BLEND_DECAY * memory.blend[0] + (moved - with_parent).dot(d);
                         memory.blend[1] = BLEND_DECAY * memory.blend[1] + d.length_squared();
                     }
+                }
+                continue;
+            }
+            let off = PairSide::BOTH.map(|side| {
+                carried[side as usize]
+                    .filter(|c| c.2)
+                    .map(|(_, expected, _)| expected.distance(pair.get(side).current))
+            });
+            for side in PairSide::BOTH {
+                let (Some((carry, expected, true)), Some(off_by)) =
+                    (carried[side as usize], off[side as usize])
+                else {
+                    continue;
+                };
+                // A rebuild that threw one point of a pair far off merged
+                // its limb with something: its partner is suspect too.
+                let partner_thrown = off[side.other() as usize].is_some_and(|d| d > gate);
+                let gate = if partner_thrown { partner_gate } else { gate };
+                if off_by <= gate {
                     continue;
                 }
-                let trusted = memory.seen >= FOLLOW_FRAMES && memory.missed <= follow;
-                if !trusted || expected.distance(point.current) <= gate {
+                let Some(normal) = kept.points.get(&(entity, side)).map(|m| m.normal) else {
                     continue;
-                }
+                };
                 let Some(snap) = surface
                     .snap_with_normal(
                         expected,
-                        carry.normal(memory.normal),
+                        carry.normal(normal),
                         transfer.snap_min_cos,
                         transfer.snap_search,
                     )
@@ -261,6 +298,7 @@ pub fn repair_jumps(
                 else {
                     continue;
                 };
+                let point = pair.get_mut(side);
                 if let Some(log) = log.as_deref_mut() {
                     log.0.push(Repair {
                         frame: mesh.frame_index,
@@ -414,6 +452,12 @@ mod tests {
         /// tracker put it), `b` riding the limb; a new triangulation when
         /// `rebuilt`. Where `a` ends up, and whether it is flagged.
         fn step(&mut self, a: Vec3, rebuilt: bool) -> (Vec3, bool) {
+            let b = on_limb(std::f32::consts::PI, 0.3) + step_x(self.frame + 1);
+            self.step_pair([a, b], rebuilt)[0]
+        }
+
+        /// [`Self::step`] with both points where the tracker put them.
+        fn step_pair(&mut self, at: [Vec3; 2], rebuilt: bool) -> [(Vec3, bool); 2] {
             self.frame += 1;
             let topology = if rebuilt { self.frame as u64 } else { 0 };
             self.world
@@ -422,9 +466,8 @@ mod tests {
                 .translation = step_x(self.frame);
             {
                 let mut pair = self.world.get_mut::<PointPair>(self.pair).unwrap();
-                let b = on_limb(std::f32::consts::PI, 0.3) + step_x(self.frame);
                 let PointPair { a: pa, b: pb } = &mut *pair;
-                for (point, at) in [(pa, a), (pb, b)] {
+                for (point, at) in [(pa, at[0]), (pb, at[1])] {
                     point.previous = point.current;
                     point.current = at;
                     point.confidence = 1.0;
@@ -432,7 +475,7 @@ mod tests {
             }
             self.run(topology);
             let pair = self.world.get::<PointPair>(self.pair).unwrap();
-            (pair.a.current, pair.a.flagged)
+            [pair.a, pair.b].map(|p| (p.current, p.flagged))
         }
 
         /// Four frames riding the limb with it.
@@ -465,6 +508,24 @@ mod tests {
         let (at, flagged) = limb.step(moved, true);
         assert_eq!(at, moved);
         assert!(!flagged);
+    }
+
+    #[test]
+    fn beside_a_thrown_partner_a_smaller_jump_is_put_back_too() {
+        let mut limb = Limb::new();
+        limb.ride();
+        let next = step_x(limb.frame + 1);
+        let right = [
+            on_limb(0.0, 0.3) + next,
+            on_limb(std::f32::consts::PI, 0.3) + next,
+        ];
+        // The rebuild throws `b` 10 cm onto the far side and moves `a` 2.5 cm
+        // along the limb: under the tolerance alone, not beside `b`.
+        let thrown = [on_limb(0.0, 0.325) + next, on_limb(0.0, 0.32) + next];
+        let [(a, a_flagged), (b, b_flagged)] = limb.step_pair(thrown, true);
+        assert!(b.distance(right[1]) < 0.002, "{b} against {}", right[1]);
+        assert!(a.distance(right[0]) < 0.002, "{a} against {}", right[0]);
+        assert!(a_flagged && b_flagged, "put back, not tracked: flagged");
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //! sound frame, its partner's do not. The lost
 //! point is put at its partner plus the pair's last sound offset, snapped
 //! with the outward normal the chord implies, re-anchored, and given a low
-//! confidence: it is inferred, not tracked.
+//! confidence: it is inferred, not tracked. Where no surface lies within
+//! the width tolerance of that spot, the point stays where it is unless it
+//! is ten times farther off than the surface ([`worth_holding`]).
 
 use std::collections::HashMap;
 
@@ -153,6 +155,24 @@ pub fn lost_side(
     }
 }
 
+/// Share of a lost point's distance from where its partner puts it that a
+/// snap there may be off the surface and still be taken. Tried at a
+/// quarter: a point 10 cm off was moved to a surface 2–3 cm off its spot
+/// and stayed there, where waiting two frames would have put it back
+/// properly (`docs/accuracy-report.md`).
+pub const FAR_HOLD_SHARE: f32 = 0.1;
+
+/// Whether a lost point `lost_distance` from where its partner puts it is
+/// moved to the surface `snap_distance` from there. Within the width
+/// tolerance, always. Beyond it the surface there is not quite the limb
+/// (at a contact the merged mesh hides the limb's own side), but a point
+/// that rode off with the hip, tens of centimetres away, is far worse off
+/// than a snap a few centimetres from where it belongs.
+#[must_use]
+pub fn worth_holding(snap_distance: f32, lost_distance: f32, width0: f32) -> bool {
+    snap_distance <= WIDTH_TOLERANCE * width0 || snap_distance <= FAR_HOLD_SHARE * lost_distance
+}
+
 /// Each joint's neighbours, from the parent map: its parent first (if
 /// any), then its children.
 #[must_use]
@@ -281,6 +301,16 @@ mod tests {
             lost_side(&shape, now, [1.0, 1.0], [0.025, 0.004], &elbow, 0.005),
             Some(PairSide::A)
         );
+    }
+
+    #[test]
+    fn a_point_far_gone_is_held_to_a_surface_beyond_the_tolerance() {
+        // A 7 cm pair: 10.5 mm of tolerance.
+        let width0 = 0.07;
+        assert!(worth_holding(0.01, 0.02, width0));
+        // 24 mm off the surface: not for a point 10 cm off, but for one 40 cm off.
+        assert!(!worth_holding(0.024, 0.1, width0));
+        assert!(worth_holding(0.024, 0.4, width0));
     }
 
     #[test]

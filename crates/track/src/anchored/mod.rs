@@ -39,7 +39,7 @@ pub use confidence::{ConfidenceScale, drift_confidence, falloff, transfer_confid
 pub use history::{
     HISTORY_FRAMES, MeshHistory, PrepareAdjacency, PreparedAdjacency, VertexAdjacency,
 };
-pub use hold::{PairShape, lost_side, skeleton_strain};
+pub use hold::{PairShape, lost_side, skeleton_strain, worth_holding};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub(crate) use snap::triangle_edges;
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};

@@ -17,6 +17,7 @@ use super::confidence::{ConfidenceScale, drift_confidence, transfer_confidence};
 use super::history::{MeshHistory, PrepareAdjacency, VertexAdjacency};
 use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
+    worth_holding,
 };
 use super::surface::Surface;
 use super::transfer::{
@@ -490,8 +491,15 @@ fn hold_pairs(
                 transfer.snap_search,
             )
             // No surface where the partner says the point is: the limb is
-            // not there either, and moving the point would only make it worse.
-            .filter(|snap| snap.distance <= WIDTH_TOLERANCE * shape.width0);
+            // not there either, and moving the point would only make it
+            // worse, unless it has ridden much farther off than that.
+            .filter(|snap| {
+                worth_holding(
+                    snap.distance,
+                    pair.get(lost).current.distance(expected),
+                    shape.width0,
+                )
+            });
         let Some(snap) = snap else {
             flag_both(&mut pair);
             continue;

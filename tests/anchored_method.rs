@@ -111,6 +111,62 @@ fn a_deformation_without_rebuilds_carries_points_exactly() {
     }
 }
 
+#[test]
+fn vertex_noise_does_not_tear_the_anchor_triangles() {
+    // The deformation above on a finer body, with every vertex jittered on
+    // every frame by up to 3 mm a coordinate (on a 1 m body), as a
+    // reconstruction's vertices are: edges of about 2 cm then change by up
+    // to 12 mm a frame, over a third of some, which a fixed tear test would
+    // take for torn triangles. No triangle tears, so every point rides
+    // its vertex exactly, noise and all.
+    let (rest, triangles) = body(48, 64, 0.0);
+    let jitter = |frame: usize, vertex: usize, axis: usize| {
+        let mut h = (frame * 7919 + vertex * 104_729 + axis * 1_299_709) as u64;
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        0.003 * (2.0 * (h % 10_000) as f32 / 10_000.0 - 1.0)
+    };
+    let frames: Vec<MeshFrame> = (0..20)
+        .map(|i| {
+            let t = i as f32 / 19.0;
+            let moved = rest
+                .iter()
+                .enumerate()
+                .map(|(v, &p)| {
+                    let twist = Quat::from_rotation_y(0.6 * t * p.y);
+                    let noise = Vec3::new(jitter(i, v, 0), jitter(i, v, 1), jitter(i, v, 2));
+                    twist * (p * (1.0 + 0.1 * t * p.y)) + Vec3::new(0.2 * t, 0.0, 0.0) + noise
+                })
+                .collect();
+            frame(moved, triangles.clone(), i, 1)
+        })
+        .collect();
+    let pairs: Vec<(u32, u32)> = (0..6).map(|k| (300 + 400 * k, 330 + 400 * k)).collect();
+    let calibration = Calibration {
+        joints: pairs
+            .iter()
+            .enumerate()
+            .map(|(k, &(a, b))| {
+                JointCalibration::new(
+                    format!("joint{k}"),
+                    AnchorSpec::Vertex(a),
+                    AnchorSpec::Vertex(b),
+                )
+            })
+            .collect(),
+        frame1: Vec::new(),
+    };
+    let run = track(frames.clone(), calibration);
+    for (joint, &(va, vb)) in run.joints.iter().zip(&pairs) {
+        for (keys, f) in joint.pairs[0].iter().zip(&frames) {
+            let frame = f.frame_index;
+            assert_eq!(keys.positions[0], f.positions[va as usize], "frame {frame}");
+            assert_eq!(keys.positions[1], f.positions[vb as usize], "frame {frame}");
+        }
+    }
+}
+
 /// The body's rotation and shift at frame `i`: moving and turning.
 fn rigid_motion(i: usize) -> (Quat, Vec3) {
     let t = i as f32;

@@ -20,6 +20,8 @@
 //!   jumps, and which strains the skeleton and jolts more than its partner,
 //!   rode off with another body part; it is put back beside its partner
 //!   and flagged.
+//! - A point whose anchor triangle tears (stretches by more than the
+//!   sequence's own edge jitter allows, [`tear`]) is carried afresh.
 //! - Every carried point gets a confidence from its snap distance,
 //!   registration residual, inlier share and normal agreement, which the
 //!   tracker weighs it by; and, apart from it, a drift confidence from how
@@ -32,6 +34,7 @@ pub mod hold;
 mod icp;
 mod snap;
 mod surface;
+pub mod tear;
 mod transfer;
 mod unseen;
 
@@ -44,6 +47,7 @@ pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub(crate) use snap::triangle_edges;
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
+pub use tear::EdgeJitter;
 pub use transfer::{
     OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred, carry_with,
     transfer_point, transfer_with_references,

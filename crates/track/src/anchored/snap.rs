@@ -20,6 +20,7 @@ use super::hold::{
     worth_holding,
 };
 use super::surface::Surface;
+use super::tear::{EdgeJitter, torn};
 use super::transfer::{
     OldSegment, PatchReferences, TransferSettings, Transferred, carry_with,
     transfer_with_references,
@@ -58,17 +59,10 @@ pub struct AnchorState {
     pub edges: HashMap<(Entity, PairSide), [f32; 3]>,
     /// Each point's reference patches (see [`PatchReferences`]).
     pub references: HashMap<(Entity, PairSide), PatchReferences>,
+    /// The sequence's edge jitter, which sets how far an anchor triangle
+    /// must stretch to count as torn.
+    pub jitter: EdgeJitter,
 }
-
-/// How far an anchor triangle may stretch (an edge's length over its
-/// length when anchored, either way) before the point is carried afresh:
-/// a triangle that bridges two body parts at a contact tears apart as they
-/// separate, and a point on it would ride neither.
-const MAX_STRETCH: f32 = 1.35;
-
-/// The least change of an edge that can be a tear, as a share of the body
-/// size (about 9 mm on an adult): noise moves edges by a few millimetres.
-const TEAR_MIN_CHANGE: f32 = 0.005;
 
 /// Edge lengths of the triangle under `at` (what the tear test compares).
 pub(crate) fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
@@ -86,17 +80,6 @@ pub(crate) fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] 
         p(j).distance(p(k)),
         p(k).distance(p(i)),
     ]
-}
-
-/// Whether an anchor triangle tore: some edge changed by more than
-/// [`MAX_STRETCH`] times its anchored length, either way, and by more than
-/// `min_change` (mesh units). The absolute part keeps vertex noise on small
-/// triangles from passing for a tear.
-fn torn(now: &[f32; 3], then: &[f32; 3], min_change: f32) -> bool {
-    now.iter().zip(then).any(|(&a, &b)| {
-        let change = (a - b).abs();
-        change > min_change && (a.min(b) <= 0.0 || a.max(b) > MAX_STRETCH * a.min(b))
-    })
 }
 
 /// Of two carried points whose distance left the pair's frame-0 width,
@@ -186,7 +169,24 @@ pub fn anchored_snap(
     }
     let threshold = settings.confidence_threshold;
     let use_frame1 = t == 1 && !same_topology;
-    let tear_change = body.0 * TEAR_MIN_CHANGE;
+    if t == 0 || !same_topology {
+        // A new triangulation: last frame's triangles say nothing of this one's.
+        state.jitter.forget_all();
+    }
+    if same_topology {
+        // This frame's jitter first: a noisy frame must not pass for a torn one.
+        for (entity, pair, _, _) in &pairs {
+            for side in PairSide::BOTH {
+                if let Some(location) = pair.get(side).location {
+                    state
+                        .jitter
+                        .observe((entity, side), location, triangle_edges(mesh, location));
+                }
+            }
+        }
+    }
+    state.jitter.end_frame();
+    let tear_change = state.jitter.tear_change(body.0);
     let mut jobs = Vec::new();
     for (entity, mut pair, calibration, of) in &mut pairs {
         let joint = joints
@@ -369,9 +369,9 @@ pub fn anchored_snap(
             if (t == 0 || use_frame1 || carried.contains(&(entity, side)))
                 && let Some(location) = point.location
             {
-                state
-                    .edges
-                    .insert((entity, side), triangle_edges(mesh, location));
+                let edges = triangle_edges(mesh, location);
+                state.edges.insert((entity, side), edges);
+                state.jitter.observe((entity, side), location, edges);
             }
             point.flagged = point.reported_confidence() < threshold;
             let velocity = if t == 0 {

@@ -19,6 +19,7 @@ use super::hold::{
     HELD_CONFIDENCE, PairShape, WIDTH_TOLERANCE, held_offset, lost_side, neighbours_of,
     worth_holding,
 };
+use super::origin::AnchorOrigin;
 use super::surface::Surface;
 use super::tear::{EdgeJitter, torn};
 use super::transfer::{
@@ -62,6 +63,8 @@ pub struct AnchorState {
     /// The sequence's edge jitter, which sets how far an anchor triangle
     /// must stretch to count as torn.
     pub jitter: EdgeJitter,
+    /// Where each point was anchored ([`AnchorOrigin`]), for its next transfer.
+    pub origins: HashMap<(Entity, PairSide), AnchorOrigin>,
 }
 
 /// Edge lengths of the triangle under `at` (what the tear test compares).
@@ -126,6 +129,7 @@ struct Job {
     pair: Entity,
     side: PairSide,
     location: Option<SurfaceLocation>,
+    start: Option<Vec3>,
     current: Vec3,
     last_motion: Option<RigidMotion>,
     references: PatchReferences,
@@ -237,6 +241,10 @@ pub fn anchored_snap(
                     pair: entity,
                     side,
                     location: point.location,
+                    start: state
+                        .origins
+                        .get(&(entity, side))
+                        .and_then(|o| o.carried(history.topology(), history.frames().front()?)),
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),
                     // Taken, not copied: the transfer hands them back.
@@ -281,6 +289,7 @@ pub fn anchored_snap(
                     transfer_with_references(
                         &old,
                         l,
+                        job.start,
                         job.last_motion,
                         &job.references,
                         &surface,
@@ -363,6 +372,7 @@ pub fn anchored_snap(
     carried.extend(hold_pairs(
         &mut pairs, &joints, &mut state, &surface, &transfer, body.0,
     ));
+    let mut anchored = Vec::new();
     for (entity, mut pair, _, _) in &mut pairs {
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);
@@ -372,6 +382,7 @@ pub fn anchored_snap(
                 let edges = triangle_edges(mesh, location);
                 state.edges.insert((entity, side), edges);
                 state.jitter.observe((entity, side), location, edges);
+                anchored.push(((entity, side), point.current, location));
             }
             point.flagged = point.reported_confidence() < threshold;
             let velocity = if t == 0 {
@@ -384,6 +395,28 @@ pub fn anchored_snap(
     }
     let adjacency = prepared.and_then(|mut p| p.take_for::<VertexAdjacency>(mesh));
     history.push_prepared(mesh, adjacency);
+    if !anchored.is_empty() {
+        let adjacency = history.adjacency();
+        for (key, point, location) in anchored {
+            let origin = mesh
+                .triangles
+                .get(location.triangle as usize)
+                .and_then(|seeds| {
+                    AnchorOrigin::gather(
+                        mesh.topology,
+                        point,
+                        seeds,
+                        &mesh.positions,
+                        adjacency,
+                        body.0,
+                    )
+                });
+            match origin {
+                Some(o) => state.origins.insert(key, o),
+                None => state.origins.remove(&key),
+            };
+        }
+    }
     Ok(())
 }
 
@@ -453,6 +486,9 @@ fn hold_pairs(
         if shape.is_sound(a, b) {
             shape.set_sound(a, b, &around);
             continue;
+        }
+        if std::env::var_os("VT_DBG").is_some() {
+            eprintln!("DBG unsound");
         }
         let jolt = |side: PairSide| {
             let point = pair.get(side);
@@ -526,6 +562,9 @@ fn hold_pairs(
             if let Some(unseen) = unseen {
                 r.unseen = unseen;
             }
+        }
+        if std::env::var_os("VT_DBG").is_some() {
+            eprintln!("DBG held");
         }
         held.push((entity, lost));
     }

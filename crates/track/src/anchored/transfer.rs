@@ -34,6 +34,9 @@ pub struct TransferSettings {
     /// Radius of the coarse patch fitted first when the old segment has a
     /// single frame, as a multiple of `patch_radius` (1 or less: none).
     pub coarse_patch_factor: f32,
+    /// Farthest a transfer's given start may be from where the point rides
+    /// and still be taken (see [`transfer_with_references`]).
+    pub start_gate: f32,
 }
 
 impl TransferSettings {
@@ -59,6 +62,11 @@ impl TransferSettings {
             snap_search: 0.015 * s,
             denoise_frames: 3,
             coarse_patch_factor: 2.0,
+            // 2.6 mm at 1.75 m: the anchoring jitter of 1–2 mm vertex noise
+            // (1.3 and 2.4 mm at the median on the report's seg-5 takes);
+            // twice that let skin that stretched under a neighbourhood carry
+            // points off (`docs/accuracy-report.md`).
+            start_gate: 0.0015 * s,
         }
     }
 }
@@ -163,7 +171,7 @@ pub fn transfer_point(
     surface: &Surface<'_>,
     settings: &TransferSettings,
 ) -> Option<Transferred> {
-    transfer_sampled(old, location, last_motion, surface, settings).map(|(t, _)| t)
+    transfer_sampled(old, location, None, last_motion, surface, settings).map(|(t, _)| t)
 }
 
 /// The patch a transfer registered: its points and normals on the last old
@@ -176,6 +184,7 @@ struct PatchSample {
 fn transfer_sampled(
     old: &OldSegment<'_>,
     location: SurfaceLocation,
+    known_start: Option<Vec3>,
     last_motion: Option<RigidMotion>,
     surface: &Surface<'_>,
     settings: &TransferSettings,
@@ -252,7 +261,14 @@ fn transfer_sampled(
             count += 1.0;
         }
     }
-    let start = (sum / count).as_vec3();
+    let denoised = (sum / count).as_vec3();
+    // Where its anchoring put the point, carried by its neighbourhood
+    // ([`super::origin`]), is free of the anchoring frame's jitter; farther
+    // from where it rides than jitter puts it, the neighbourhood did not
+    // move rigidly.
+    let start = known_start
+        .filter(|s| s.distance(denoised) <= settings.start_gate)
+        .unwrap_or(denoised);
 
     let normals: Vec<Vec3> = patch
         .iter()
@@ -545,17 +561,23 @@ fn register_reference(
 /// about as well is taken. Returns the carried point and the references for
 /// the next rebuild: the origin re-anchored (the last mesh's patch on the
 /// first transfer), and the latest one: re-anchored when it was taken, none
-/// when the origin was, the last mesh's patch when neither fits.
+/// when the origin was, the last mesh's patch when neither fits. `start` is
+/// the point's last position where the caller knows it better than its
+/// anchor's evaluation (an [`AnchorOrigin`](super::AnchorOrigin) carried
+/// to the last frame); it is taken when within
+/// [`TransferSettings::start_gate`] of it.
 #[must_use]
 pub fn transfer_with_references(
     old: &OldSegment<'_>,
     location: SurfaceLocation,
+    start: Option<Vec3>,
     last_motion: Option<RigidMotion>,
     references: &PatchReferences,
     surface: &Surface<'_>,
     settings: &TransferSettings,
 ) -> Option<(Transferred, PatchReferences)> {
-    let (mut chained, sample) = transfer_sampled(old, location, last_motion, surface, settings)?;
+    let (mut chained, sample) =
+        transfer_sampled(old, location, start, last_motion, surface, settings)?;
     let before = references.unseen;
     let chained_drift = before.then(chained.unseen);
     chained.unseen = chained_drift;
@@ -644,6 +666,54 @@ mod tests {
         let at =
             |y: f32, phi: f32| Vec3::new(radius(y) * phi.cos(), y + shift_y, radius(y) * phi.sin());
         crate::test_meshes::tube(rings, sectors, phase, (-0.3, 0.3), at, "limb")
+    }
+
+    #[test]
+    fn a_given_start_near_where_the_point_rides_is_where_it_is_carried_from() {
+        // A still limb, rebuilt: the point's anchor rides 2 mm along the
+        // limb from where it was put (its anchoring frame's jitter), and
+        // the neighbourhood knows where that was.
+        let old = limb(120, 64, 0.0, 0.0);
+        let new = limb(113, 61, 0.031, 0.0);
+        let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
+        let frames = [old.positions.as_slice(), old.positions.as_slice()];
+        let segment = OldSegment {
+            frames: &frames,
+            triangles: &old.triangles,
+            adjacency: &adjacency,
+        };
+        let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
+        let surface = Surface {
+            mesh: &new,
+            index: &index,
+        };
+        let location = SurfaceLocation {
+            triangle: (60 * 64 * 2) as u32,
+            barycentric: Vec3::new(1.0, 0.0, 0.0),
+        };
+        let riding = evaluate(&old.positions, &old.triangles, location).unwrap();
+        let put = riding + Vec3::new(0.0, 0.002, 0.0);
+        let settings = TransferSettings::for_body(1.75);
+        let carried = |start: Option<Vec3>| {
+            let (moved, _) = transfer_with_references(
+                &segment,
+                location,
+                start,
+                None,
+                &PatchReferences::default(),
+                &surface,
+                &settings,
+            )
+            .unwrap();
+            moved.point
+        };
+        let plain = carried(None);
+        assert!(plain.distance(put) > 0.0015, "{plain} against {put}");
+        let given = carried(Some(put));
+        assert!(given.distance(put) < 0.0005, "{given} against {put}");
+        // A start farther off than jitter: the neighbourhood did not move
+        // rigidly, and the point rides on from its anchor.
+        assert_eq!(carried(Some(riding + Vec3::new(0.0, 0.01, 0.0))), plain);
     }
 
     #[test]
@@ -779,6 +849,7 @@ mod tests {
             let (moved, references) = transfer_with_references(
                 segment,
                 referenced.0,
+                None,
                 referenced.1,
                 &referenced.2,
                 surface,
@@ -829,7 +900,7 @@ mod tests {
                 (&mut single, &mut single_error, true),
             ] {
                 let (moved, mut references) = transfer_with_references(
-                    segment, state.0, state.1, &state.2, surface, &settings,
+                    segment, state.0, None, state.1, &state.2, surface, &settings,
                 )
                 .unwrap();
                 if replace && references.recent.is_some() {

@@ -322,6 +322,9 @@ pub fn repair_jumps(
                     anchor
                         .edges
                         .insert(key, triangle_edges(mesh, snap.location));
+                    // Put here, not anchored here by a transfer: carried on
+                    // as it rides from now.
+                    anchor.origins.remove(&key);
                 }
                 repaired += 1;
             }

@@ -8,7 +8,10 @@
 //!   (about 10 cm on an adult), moves it forward with its own recent
 //!   per-vertex motion, registers it onto the new mesh (point-to-plane ICP
 //!   gated by distance and normal, damped towards the prediction), carries
-//!   the point through, snaps it with its normal and re-anchors it.
+//!   the point through, snaps it with its normal and re-anchors it. It
+//!   starts from where the point's anchoring put it, carried by its
+//!   neighbourhood ([`origin`]), so that one frame's vertex jitter under the
+//!   anchor is not carried on to every later rebuild.
 //! - [`transfer_with_references`] then registers the patch the point had on
 //!   a reference frame ([`PatchReference`]) and takes it when it fits as
 //!   well, so a still or rigid part's error does not add up rebuild after

@@ -31,6 +31,10 @@ pub const NEIGHBOURHOOD_RADIUS: f32 = 0.01;
 /// Most vertices kept in a neighbourhood.
 pub const NEIGHBOURHOOD_POINTS: usize = 48;
 
+/// How much more than vertex noise alone a neighbourhood's rigid fit may
+/// miss by and still carry the point.
+pub const RIGID_RESIDUAL: f32 = std::f32::consts::SQRT_2;
+
 /// Fewest vertices a neighbourhood needs for its motion to be trusted.
 const MIN_NEIGHBOURS: usize = 8;
 
@@ -81,10 +85,21 @@ impl AnchorOrigin {
     }
 
     /// Where the neighbourhood's rigid motion carries the point on a later
-    /// frame of the same topology (`frame`'s vertex positions); `None` on
-    /// another topology or without a fit.
+    /// frame of the same topology (`frame`'s vertex positions), when it moved
+    /// rigidly but for vertex noise of `noise` (a standard deviation per
+    /// coordinate, mesh units; see [`EdgeJitter::noise_sigma`]): `None` on
+    /// another topology, without a fit, or when the fit's RMS residual is
+    /// over [`RIGID_RESIDUAL`] times what that noise gives (skin that
+    /// stretched or folded under it, at a bending joint).
+    ///
+    /// [`EdgeJitter::noise_sigma`]: super::EdgeJitter::noise_sigma
     #[must_use]
-    pub fn carried(&self, topology: Option<TopologyKey>, frame: &[Vec3]) -> Option<Vec3> {
+    pub fn carried(
+        &self,
+        topology: Option<TopologyKey>,
+        frame: &[Vec3],
+        noise: f32,
+    ) -> Option<Vec3> {
         if topology != Some(self.topology) {
             return None;
         }
@@ -94,6 +109,17 @@ impl AnchorOrigin {
             .map(|&v| frame.get(v as usize).copied())
             .collect::<Option<_>>()?;
         let motion = fit_rigid(&self.positions, &now)?;
+        let squares: f32 = self
+            .positions
+            .iter()
+            .zip(&now)
+            .map(|(&a, &b)| motion.apply(a).distance_squared(b))
+            .sum();
+        let rms = (squares / now.len() as f32).sqrt();
+        // Noise on both frames: sqrt(2) σ a coordinate, sqrt(6) σ in all.
+        if !(rms <= RIGID_RESIDUAL * 6f32.sqrt() * noise) {
+            return None;
+        }
         let carried = motion.apply(self.point);
         carried.is_finite().then_some(carried)
     }
@@ -146,7 +172,8 @@ mod tests {
         // Four frames later the grid moved 5 cm, with fresh jitter.
         let shift = Vec3::new(0.05, 0.0, 0.0);
         let later = noisy(4, shift);
-        let carried = origin.carried(Some(TopologyKey(3)), &later).unwrap();
+        // The jitter is up to 1 mm a coordinate.
+        let carried = origin.carried(Some(TopologyKey(3)), &later, 0.001).unwrap();
         let riding = tri.iter().map(|&v| later[v as usize]).sum::<Vec3>() / 3.0;
         // Where the point was put, moved with the surface: riding its
         // triangle trades the anchoring frame's jitter of three vertices for
@@ -160,6 +187,16 @@ mod tests {
             "carried {carried_off} riding {riding_off}"
         );
         // Another topology: nothing to say.
-        assert_eq!(origin.carried(Some(TopologyKey(4)), &later), None);
+        assert_eq!(origin.carried(Some(TopologyKey(4)), &later, 0.001), None);
+        // The same grid stretched by half about the point (skin over a
+        // bending joint): its rigid motion would carry the point off.
+        let stretched: Vec<Vec3> = later
+            .iter()
+            .map(|&p| carried + (p - carried) * Vec3::new(1.5, 1.0, 1.0))
+            .collect();
+        assert_eq!(
+            origin.carried(Some(TopologyKey(3)), &stretched, 0.001),
+            None
+        );
     }
 }

@@ -241,10 +241,10 @@ pub fn anchored_snap(
                     pair: entity,
                     side,
                     location: point.location,
-                    start: state
-                        .origins
-                        .get(&(entity, side))
-                        .and_then(|o| o.carried(history.topology(), history.frames().front()?)),
+                    start: state.origins.get(&(entity, side)).and_then(|o| {
+                        let noise = state.jitter.noise_sigma()?;
+                        o.carried(history.topology(), history.frames().front()?, noise)
+                    }),
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),
                     // Taken, not copied: the transfer hands them back.

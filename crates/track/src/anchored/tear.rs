@@ -81,6 +81,15 @@ impl EdgeJitter {
         self.level
     }
 
+    /// The vertex noise this jitter implies: a standard deviation per
+    /// coordinate, mesh units, for independent Gaussian noise on every
+    /// frame (an edge's length then changes by 2σ a frame, whose median
+    /// size is 1.35σ). `None` before any frame has shown a change.
+    #[must_use]
+    pub fn noise_sigma(&self) -> Option<f32> {
+        self.level.map(|j| j / 1.349)
+    }
+
     /// Notes a point's anchor triangle and its edges on this frame; where
     /// it had the same triangle on the last frame, how much they changed.
     pub fn observe(&mut self, key: (Entity, PairSide), at: SurfaceLocation, edges: [f32; 3]) {

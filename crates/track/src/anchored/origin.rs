@@ -117,7 +117,7 @@ impl AnchorOrigin {
             .sum();
         let rms = (squares / now.len() as f32).sqrt();
         // Noise on both frames: sqrt(2) σ a coordinate, sqrt(6) σ in all.
-        if !(rms <= RIGID_RESIDUAL * 6f32.sqrt() * noise) {
+        if rms.is_nan() || rms > RIGID_RESIDUAL * 6f32.sqrt() * noise {
             return None;
         }
         let carried = motion.apply(self.point);

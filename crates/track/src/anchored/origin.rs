@@ -35,6 +35,12 @@ pub const NEIGHBOURHOOD_POINTS: usize = 48;
 /// miss by and still carry the point.
 pub const RIGID_RESIDUAL: f32 = std::f32::consts::SQRT_2;
 
+/// The most a neighbourhood's rigid fit may miss by (RMS), as a share of
+/// body size, whatever the noise (3.5 mm at 1.75 m): beyond that its own
+/// error outweighs the anchoring offset it takes off. Without it, at 2 mm
+/// of noise, CesiumMan's joint centres at seg 5 went 10.6 → 11.2 mm.
+pub const MAX_RIGID_MISS: f32 = 0.002;
+
 /// Fewest vertices a neighbourhood needs for its motion to be trusted.
 const MIN_NEIGHBOURS: usize = 8;
 
@@ -84,21 +90,31 @@ impl AnchorOrigin {
         })
     }
 
-    /// Where the neighbourhood's rigid motion carries the point on a later
-    /// frame of the same topology (`frame`'s vertex positions), when it moved
-    /// rigidly but for vertex noise of `noise` (a standard deviation per
-    /// coordinate, mesh units; see [`EdgeJitter::noise_sigma`]): `None` on
-    /// another topology, without a fit, or when the fit's RMS residual is
-    /// over [`RIGID_RESIDUAL`] times what that noise gives (skin that
-    /// stretched or folded under it, at a bending joint).
+    /// How far (RMS, mesh units) a neighbourhood's rigid fit may miss on a
+    /// sequence whose vertex noise is `noise` (a standard deviation per
+    /// coordinate; see [`EdgeJitter::noise_sigma`]) on a body of
+    /// `body_size`: [`RIGID_RESIDUAL`] times what that noise gives on two
+    /// frames, at most [`MAX_RIGID_MISS`] of body size.
     ///
     /// [`EdgeJitter::noise_sigma`]: super::EdgeJitter::noise_sigma
+    #[must_use]
+    pub fn allowed_miss(noise: f32, body_size: f32) -> f32 {
+        // Noise on both frames: sqrt(2) σ a coordinate, sqrt(6) σ in all.
+        (RIGID_RESIDUAL * 6f32.sqrt() * noise).min(MAX_RIGID_MISS * body_size)
+    }
+
+    /// Where the neighbourhood's rigid motion carries the point on a later
+    /// frame of the same topology (`frame`'s vertex positions), when it moved
+    /// rigidly within `max_miss` (RMS, mesh units; see
+    /// [`Self::allowed_miss`]): `None` on another topology, without a fit,
+    /// or when the fit misses by more (skin that stretched or folded under
+    /// it, at a bending joint).
     #[must_use]
     pub fn carried(
         &self,
         topology: Option<TopologyKey>,
         frame: &[Vec3],
-        noise: f32,
+        max_miss: f32,
     ) -> Option<Vec3> {
         if topology != Some(self.topology) {
             return None;
@@ -116,8 +132,7 @@ impl AnchorOrigin {
             .map(|(&a, &b)| motion.apply(a).distance_squared(b))
             .sum();
         let rms = (squares / now.len() as f32).sqrt();
-        // Noise on both frames: sqrt(2) σ a coordinate, sqrt(6) σ in all.
-        if rms.is_nan() || rms > RIGID_RESIDUAL * 6f32.sqrt() * noise {
+        if rms.is_nan() || rms > max_miss {
             return None;
         }
         let carried = motion.apply(self.point);
@@ -173,7 +188,8 @@ mod tests {
         let shift = Vec3::new(0.05, 0.0, 0.0);
         let later = noisy(4, shift);
         // The jitter is up to 1 mm a coordinate.
-        let carried = origin.carried(Some(TopologyKey(3)), &later, 0.001).unwrap();
+        let miss = AnchorOrigin::allowed_miss(0.001, 1.75);
+        let carried = origin.carried(Some(TopologyKey(3)), &later, miss).unwrap();
         let riding = tri.iter().map(|&v| later[v as usize]).sum::<Vec3>() / 3.0;
         // Where the point was put, moved with the surface: riding its
         // triangle trades the anchoring frame's jitter of three vertices for
@@ -187,16 +203,25 @@ mod tests {
             "carried {carried_off} riding {riding_off}"
         );
         // Another topology: nothing to say.
-        assert_eq!(origin.carried(Some(TopologyKey(4)), &later, 0.001), None);
+        assert_eq!(origin.carried(Some(TopologyKey(4)), &later, miss), None);
         // The same grid stretched by half about the point (skin over a
         // bending joint): its rigid motion would carry the point off.
         let stretched: Vec<Vec3> = later
             .iter()
             .map(|&p| carried + (p - carried) * Vec3::new(1.5, 1.0, 1.0))
             .collect();
+        assert_eq!(origin.carried(Some(TopologyKey(3)), &stretched, miss), None);
+    }
+
+    #[test]
+    fn the_allowed_miss_follows_the_noise_up_to_a_share_of_the_body() {
+        let noise_only = 6f32.sqrt() * 0.0005;
+        let miss = AnchorOrigin::allowed_miss(0.0005, 1.75);
+        assert!((miss - RIGID_RESIDUAL * noise_only).abs() < 1e-7, "{miss}");
         assert_eq!(
-            origin.carried(Some(TopologyKey(3)), &stretched, 0.001),
-            None
+            AnchorOrigin::allowed_miss(0.01, 1.75),
+            MAX_RIGID_MISS * 1.75
         );
+        assert_eq!(AnchorOrigin::allowed_miss(0.0, 1.75), 0.0);
     }
 }

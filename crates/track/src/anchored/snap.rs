@@ -242,8 +242,8 @@ pub fn anchored_snap(
                     side,
                     location: point.location,
                     start: state.origins.get(&(entity, side)).and_then(|o| {
-                        let noise = state.jitter.noise_sigma()?;
-                        o.carried(history.topology(), history.frames().front()?, noise)
+                        let miss = AnchorOrigin::allowed_miss(state.jitter.noise_sigma()?, body.0);
+                        o.carried(history.topology(), history.frames().front()?, miss)
                     }),
                     current: point.current,
                     last_motion: state.last_motion.get(&(entity, side)).copied(),

@@ -487,9 +487,6 @@ fn hold_pairs(
             shape.set_sound(a, b, &around);
             continue;
         }
-        if std::env::var_os("VT_DBG").is_some() {
-            eprintln!("DBG unsound");
-        }
         let jolt = |side: PairSide| {
             let point = pair.get(side);
             state
@@ -562,9 +559,6 @@ fn hold_pairs(
             if let Some(unseen) = unseen {
                 r.unseen = unseen;
             }
-        }
-        if std::env::var_os("VT_DBG").is_some() {
-            eprintln!("DBG held");
         }
         held.push((entity, lost));
     }

@@ -101,11 +101,6 @@ impl EdgeJitter {
         }
     }
 
-    /// Forgets a point's last triangle (it was carried afresh).
-    pub fn forget(&mut self, key: (Entity, PairSide)) {
-        self.last.remove(&key);
-    }
-
     /// Forgets every point's last triangle (the mesh was rebuilt).
     pub fn forget_all(&mut self) {
         self.last.clear();
@@ -184,7 +179,7 @@ mod tests {
         jitter.observe(key(0), at(2), [0.05; 3]);
         jitter.end_frame();
         assert_eq!(jitter.level(), None);
-        jitter.forget(key(0));
+        jitter.forget_all();
         jitter.observe(key(0), at(2), [0.05; 3]);
         jitter.end_frame();
         assert_eq!(jitter.level(), None);

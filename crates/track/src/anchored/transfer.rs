@@ -673,10 +673,45 @@ mod tests {
         // A still limb, rebuilt: the point's anchor rides 2 mm along the
         // limb from where it was put (its anchoring frame's jitter), and
         // the neighbourhood knows where that was.
+        across_rebuild(2, 0.0, |segment, surface, location, riding| {
+            let put = riding + Vec3::new(0.0, 0.002, 0.0);
+            let settings = TransferSettings::for_body(1.75);
+            let carried = |start: Option<Vec3>| {
+                let (moved, _) = transfer_with_references(
+                    segment,
+                    location,
+                    start,
+                    None,
+                    &PatchReferences::default(),
+                    surface,
+                    &settings,
+                )
+                .unwrap();
+                moved.point
+            };
+            let plain = carried(None);
+            assert!(plain.distance(put) > 0.0015, "{plain} against {put}");
+            let given = carried(Some(put));
+            assert!(given.distance(put) < 0.0005, "{given} against {put}");
+            // A start farther off than jitter: the neighbourhood did not move
+            // rigidly, and the point rides on from its anchor.
+            assert_eq!(carried(Some(riding + Vec3::new(0.0, 0.01, 0.0))), plain);
+        });
+    }
+
+    /// Runs `f` on one rebuild of the limb: the old segment (`old_frames`
+    /// copies of one triangulation), the new mesh (another triangulation,
+    /// moved `shift_y` along the limb), a point on the plain tube away from
+    /// the bulge, and where it rides on the old mesh.
+    fn across_rebuild<R>(
+        old_frames: usize,
+        shift_y: f32,
+        f: impl FnOnce(&OldSegment<'_>, &Surface<'_>, SurfaceLocation, Vec3) -> R,
+    ) -> R {
         let old = limb(120, 64, 0.0, 0.0);
-        let new = limb(113, 61, 0.031, 0.0);
+        let new = limb(113, 61, 0.031, shift_y);
         let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
-        let frames = [old.positions.as_slice(), old.positions.as_slice()];
+        let frames = vec![old.positions.as_slice(); old_frames];
         let segment = OldSegment {
             frames: &frames,
             triangles: &old.triangles,
@@ -692,63 +727,24 @@ mod tests {
             barycentric: Vec3::new(1.0, 0.0, 0.0),
         };
         let riding = evaluate(&old.positions, &old.triangles, location).unwrap();
-        let put = riding + Vec3::new(0.0, 0.002, 0.0);
-        let settings = TransferSettings::for_body(1.75);
-        let carried = |start: Option<Vec3>| {
-            let (moved, _) = transfer_with_references(
-                &segment,
-                location,
-                start,
-                None,
-                &PatchReferences::default(),
-                &surface,
-                &settings,
-            )
-            .unwrap();
-            moved.point
-        };
-        let plain = carried(None);
-        assert!(plain.distance(put) > 0.0015, "{plain} against {put}");
-        let given = carried(Some(put));
-        assert!(given.distance(put) < 0.0005, "{given} against {put}");
-        // A start farther off than jitter: the neighbourhood did not move
-        // rigidly, and the point rides on from its anchor.
-        assert_eq!(carried(Some(riding + Vec3::new(0.0, 0.01, 0.0))), plain);
+        f(&segment, &surface, location, riding)
     }
 
     #[test]
     fn a_coarse_patch_sees_a_slide_along_the_limb_the_small_one_cannot() {
         // A rebuild every frame: one old frame, so no per-vertex history.
-        let old = limb(120, 64, 0.0, 0.0);
-        let new = limb(113, 61, 0.031, 0.012);
-        let adjacency = VertexAdjacency::new(old.positions.len(), &old.triangles);
-        let frames = [old.positions.as_slice()];
-        let segment = OldSegment {
-            frames: &frames,
-            triangles: &old.triangles,
-            adjacency: &adjacency,
-        };
-        let index = TriangleBvh::build(&new.positions, &new.triangles).unwrap();
-        let surface = Surface {
-            mesh: &new,
-            index: &index,
-        };
-        // A point on the plain tube, away from the bulge.
-        let location = SurfaceLocation {
-            triangle: (60 * 64 * 2) as u32,
-            barycentric: Vec3::new(1.0, 0.0, 0.0),
-        };
-        let start = evaluate(&old.positions, &old.triangles, location).unwrap();
-        let truth = start + Vec3::new(0.0, 0.012, 0.0);
-        let error = |coarse_patch_factor: f32| {
-            let settings = TransferSettings {
-                coarse_patch_factor,
-                ..TransferSettings::for_body(1.75)
+        let (small, coarse) = across_rebuild(1, 0.012, |segment, surface, location, start| {
+            let truth = start + Vec3::new(0.0, 0.012, 0.0);
+            let error = |coarse_patch_factor: f32| {
+                let settings = TransferSettings {
+                    coarse_patch_factor,
+                    ..TransferSettings::for_body(1.75)
+                };
+                let moved = transfer_point(segment, location, None, surface, &settings).unwrap();
+                moved.point.distance(truth)
             };
-            let moved = transfer_point(&segment, location, None, &surface, &settings).unwrap();
-            moved.point.distance(truth)
-        };
-        let (small, coarse) = (error(1.0), error(2.0));
+            (error(1.0), error(2.0))
+        });
         // The small patch sees a cylinder and keeps its prediction (no
         // motion); the coarse one reaches the bulge and recovers at least
         // half of the 12 mm slide in one rebuild (the rest is damped towards

@@ -268,8 +268,9 @@ pub fn segment_lines(world: &bevy_ecs::world::World) -> Vec<String> {
     lines
 }
 
-/// One line per joint whose points a rebuild threw far off and its
-/// segments put back (flagged in `points.csv` on those frames).
+/// One line per joint whose points a rebuild threw far off (or a torn
+/// anchor triangle carried off between rebuilds) and its segments put back
+/// (flagged in `points.csv` on those frames).
 fn repair_lines(
     world: &bevy_ecs::world::World,
     name: &dyn Fn(bevy_ecs::entity::Entity) -> String,
@@ -304,7 +305,8 @@ fn repair_lines(
     if !lines.is_empty() {
         lines.insert(
             0,
-            "points a rebuild threw off their segments, put back and flagged:".to_owned(),
+            "points a rebuild or a torn triangle carried off their segments, put back and flagged:"
+                .to_owned(),
         );
     }
     lines

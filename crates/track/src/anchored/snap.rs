@@ -65,6 +65,10 @@ pub struct AnchorState {
     pub jitter: EdgeJitter,
     /// Where each point was anchored ([`AnchorOrigin`]), for its next transfer.
     pub origins: HashMap<(Entity, PairSide), AnchorOrigin>,
+    /// The points whose anchor triangle tore on this frame, on the same
+    /// topology as the last, and that a transfer carried afresh (their
+    /// segments may carry them better: see [`crate::segments::repair`]).
+    pub torn: Vec<(Entity, PairSide)>,
 }
 
 /// Edge lengths of the triangle under `at` (what the tear test compares).
@@ -192,6 +196,7 @@ pub fn anchored_snap(
     state.jitter.end_frame();
     let tear_change = state.jitter.tear_change(body.0);
     let mut jobs = Vec::new();
+    state.torn.clear();
     for (entity, mut pair, calibration, of) in &mut pairs {
         let joint = joints
             .get(of.0)
@@ -229,6 +234,9 @@ pub fn anchored_snap(
                     .get(&(entity, side))
                     .is_some_and(|&e0| torn(&triangle_edges(mesh, l), &e0, tear_change))
             });
+            if same_topology && stretched {
+                state.torn.push((entity, side));
+            }
             match (same_topology && !stretched, point.location) {
                 (true, Some(location)) => {
                     let position = mesh.evaluate(location).ok_or(SnapError::EmptySurface {

@@ -18,6 +18,15 @@
 //! tolerance ([`PARTNER_REPAIR_TOLERANCE`]): the rebuild that merged one
 //! point's limb with something rarely left the other point alone.
 //!
+//! Between rebuilds, a point whose anchor triangle tore (it bridged two
+//! body parts that now separate) is carried afresh by a transfer, which
+//! registers a patch that straddles the bridge and drifts with it, a few
+//! millimetres a frame. A point its segments followed closely is put where
+//! they carry it instead, when the transfer left it further off than they
+//! are trusted to follow ([`FOLLOW_TOLERANCE`]): over one frame the
+//! segments' carry misses by under that, and on the same topology there is
+//! no rebuild's jump for the wider gate to allow for.
+//!
 //! The tolerance is for gross failures only. Tried with smaller ones, the
 //! segments' motion over one frame put points back worse than the
 //! transfers had left them (see `docs/accuracy-report.md`): a transfer's
@@ -32,13 +41,13 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 use voltrack_core::{
     JointPairs, Mesh, MeshFrame, PairSide, ParentJoint, PointPair, SegmentPose, SequenceClock,
-    TopologyKey, TrackSettings,
+    TopologyKey, TrackSettings, TrackedPoint,
 };
 use voltrack_spatial::SurfaceIndex;
 
 use crate::anchored::hold::HELD_CONFIDENCE;
 use crate::anchored::{
-    AnchorState, BodySize, Surface, TransferSettings, face_normal, triangle_edges,
+    AnchorState, BodySize, NormalSnap, Surface, TransferSettings, face_normal, triangle_edges,
 };
 use crate::geometry::RigidMotion;
 
@@ -150,6 +159,9 @@ pub struct Repair {
     pub side: PairSide,
     /// How far it was moved, mesh units.
     pub moved: f32,
+    /// Whether it was carried off by a torn anchor triangle between
+    /// rebuilds, not thrown by a rebuild.
+    pub torn: bool,
 }
 
 /// Every point [`repair_jumps`] put back over the take, in order, for the
@@ -161,6 +173,56 @@ fn motion_of(pose: &SegmentPose) -> RigidMotion {
     RigidMotion {
         rotation: pose.rotation.as_dquat().normalize(),
         translation: pose.translation.as_dvec3(),
+    }
+}
+
+/// One point to put where its segments carry it.
+struct PutBack {
+    frame: usize,
+    joint: Entity,
+    key: (Entity, PairSide),
+    torn: bool,
+}
+
+impl PutBack {
+    /// Moves `point` to `snap`, anchors it there, says it is inferred (no
+    /// more confident than a held point), and logs it.
+    fn apply(
+        &self,
+        point: &mut TrackedPoint,
+        snap: &NormalSnap,
+        mesh: &MeshFrame,
+        anchor: Option<&mut AnchorState>,
+        log: Option<&mut RepairedPoints>,
+        threshold: f32,
+    ) {
+        if let Some(log) = log {
+            log.0.push(Repair {
+                frame: self.frame,
+                joint: self.joint,
+                side: self.key.1,
+                moved: point.current.distance(snap.point),
+                torn: self.torn,
+            });
+        }
+        point.current = snap.point;
+        point.location = Some(snap.location);
+        point.snap_distance = snap.distance;
+        point.confidence = point.confidence.min(HELD_CONFIDENCE);
+        point.flagged = point.reported_confidence() < threshold;
+        if let Some(anchor) = anchor {
+            // Its latest reference put it there; its origin still says
+            // where it belongs.
+            if let Some(r) = anchor.references.get_mut(&self.key) {
+                r.recent = None;
+            }
+            anchor
+                .edges
+                .insert(self.key, triangle_edges(mesh, snap.location));
+            // Put here, not anchored here by a transfer: carried on as it
+            // rides from now.
+            anchor.origins.remove(&self.key);
+        }
     }
 }
 
@@ -235,8 +297,54 @@ pub fn repair_jumps(
                 let trusted = memory.seen >= FOLLOW_FRAMES && memory.missed <= follow;
                 Some((carry, carry.point(point.previous), trusted))
             });
+            let torn = PairSide::BOTH.map(|side| {
+                anchor
+                    .as_deref()
+                    .is_some_and(|a| a.torn.contains(&(entity, side)))
+            });
             if !rebuilt {
                 for side in PairSide::BOTH {
+                    let Some((carry, expected, true)) = carried[side as usize] else {
+                        continue;
+                    };
+                    if !torn[side as usize] || expected.distance(pair.get(side).current) <= follow {
+                        continue;
+                    }
+                    let Some(normal) = kept.points.get(&(entity, side)).map(|m| m.normal) else {
+                        continue;
+                    };
+                    let snap = surface
+                        .snap_with_normal(
+                            expected,
+                            carry.normal(normal),
+                            transfer.snap_min_cos,
+                            transfer.snap_search,
+                        )
+                        .filter(|s| s.distance <= gate);
+                    if let Some(snap) = snap {
+                        let put = PutBack {
+                            frame: mesh.frame_index,
+                            joint,
+                            key: (entity, side),
+                            torn: true,
+                        };
+                        put.apply(
+                            pair.get_mut(side),
+                            &snap,
+                            mesh,
+                            anchor.as_deref_mut(),
+                            log.as_deref_mut(),
+                            settings.confidence_threshold,
+                        );
+                        repaired += 1;
+                    }
+                }
+                for side in PairSide::BOTH {
+                    // Carried afresh, not riding: says nothing of how the
+                    // segments carry it.
+                    if torn[side as usize] {
+                        continue;
+                    }
                     let (Some((carry, expected, _)), Some(memory)) =
                         (carried[side as usize], kept.points.get_mut(&(entity, side)))
                     else {
@@ -298,34 +406,20 @@ pub fn repair_jumps(
                 else {
                     continue;
                 };
-                let point = pair.get_mut(side);
-                if let Some(log) = log.as_deref_mut() {
-                    log.0.push(Repair {
-                        frame: mesh.frame_index,
-                        joint,
-                        side,
-                        moved: point.current.distance(snap.point),
-                    });
-                }
-                point.current = snap.point;
-                point.location = Some(snap.location);
-                point.snap_distance = snap.distance;
-                point.confidence = point.confidence.min(HELD_CONFIDENCE);
-                point.flagged = point.reported_confidence() < settings.confidence_threshold;
-                if let Some(anchor) = anchor.as_deref_mut() {
-                    let key = (entity, side);
-                    // Its latest reference put it there; its origin still
-                    // says where it belongs.
-                    if let Some(r) = anchor.references.get_mut(&key) {
-                        r.recent = None;
-                    }
-                    anchor
-                        .edges
-                        .insert(key, triangle_edges(mesh, snap.location));
-                    // Put here, not anchored here by a transfer: carried on
-                    // as it rides from now.
-                    anchor.origins.remove(&key);
-                }
+                let put = PutBack {
+                    frame: mesh.frame_index,
+                    joint,
+                    key: (entity, side),
+                    torn: false,
+                };
+                put.apply(
+                    pair.get_mut(side),
+                    &snap,
+                    mesh,
+                    anchor.as_deref_mut(),
+                    log.as_deref_mut(),
+                    settings.confidence_threshold,
+                );
                 repaired += 1;
             }
         }
@@ -363,7 +457,7 @@ pub fn repair_jumps(
 #[cfg(test)]
 mod tests {
     use bevy_ecs::schedule::Schedule;
-    use voltrack_core::{JointLocator, PairOf, TrackedPoint};
+    use voltrack_core::{JointLocator, PairOf};
     use voltrack_spatial::TriangleBvh;
 
     use super::*;
@@ -481,6 +575,19 @@ mod tests {
             [pair.a, pair.b].map(|p| (p.current, p.flagged))
         }
 
+        /// [`Self::step`] on the same triangulation, with `a` carried afresh
+        /// because its anchor triangle tore (`torn`) or riding it.
+        fn step_torn(&mut self, a: Vec3, torn: bool) -> (Vec3, bool) {
+            let mut anchor = AnchorState::default();
+            if torn {
+                anchor.torn.push((self.pair, PairSide::A));
+            }
+            self.world.insert_resource(anchor);
+            let out = self.step(a, false);
+            self.world.remove_resource::<AnchorState>();
+            out
+        }
+
         /// Four frames riding the limb with it.
         fn ride(&mut self) {
             for _ in 0..4 {
@@ -529,6 +636,32 @@ mod tests {
         assert!(b.distance(right[1]) < 0.002, "{b} against {}", right[1]);
         assert!(a.distance(right[0]) < 0.002, "{a} against {}", right[0]);
         assert!(a_flagged && b_flagged, "put back, not tracked: flagged");
+    }
+
+    #[test]
+    fn a_point_a_torn_triangle_carried_off_is_put_where_its_segment_carries_it() {
+        let mut limb = Limb::new();
+        limb.ride();
+        // Between rebuilds, a transfer across a torn triangle left `a` 6 mm
+        // along the limb: over the 3.5 mm the segment is trusted to carry it.
+        let right = on_limb(0.0, 0.3) + step_x(limb.frame + 1);
+        let drifted = on_limb(0.0, 0.306) + step_x(limb.frame + 1);
+        let (at, flagged) = limb.step_torn(drifted, true);
+        assert!(at.distance(right) < 0.002, "{at} against {right}");
+        assert!(flagged, "put back, not tracked: flagged");
+    }
+
+    #[test]
+    fn a_torn_triangles_transfer_within_the_follow_tolerance_stands() {
+        let mut limb = Limb::new();
+        limb.ride();
+        let near = on_limb(0.0, 0.302) + step_x(limb.frame + 1);
+        assert_eq!(limb.step_torn(near, true), (near, false));
+        // Off by as much, but riding its triangle: the surface's own motion.
+        let mut limb = Limb::new();
+        limb.ride();
+        let drifted = on_limb(0.0, 0.306) + step_x(limb.frame + 1);
+        assert_eq!(limb.step_torn(drifted, false), (drifted, false));
     }
 
     #[test]

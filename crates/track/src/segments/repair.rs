@@ -47,7 +47,7 @@ use voltrack_spatial::SurfaceIndex;
 
 use crate::anchored::hold::HELD_CONFIDENCE;
 use crate::anchored::{
-    AnchorState, BodySize, NormalSnap, Surface, TransferSettings, face_normal, triangle_edges,
+    AnchorState, BodySize, Surface, TransferSettings, face_normal, triangle_edges,
 };
 use crate::geometry::RigidMotion;
 
@@ -178,51 +178,77 @@ fn motion_of(pose: &SegmentPose) -> RigidMotion {
 
 /// One point to put where its segments carry it.
 struct PutBack {
-    frame: usize,
     joint: Entity,
     key: (Entity, PairSide),
+    /// Carried off by a torn triangle between rebuilds, not by a rebuild.
     torn: bool,
+    /// Where the segments carry it, and its normal turned with them.
+    expected: Vec3,
+    normal: Vec3,
+    /// The farthest a surface may be from `expected` for the point to be put there.
+    max_snap: f32,
 }
 
-impl PutBack {
-    /// Moves `point` to `snap`, anchors it there, says it is inferred (no
-    /// more confident than a held point), and logs it.
-    fn apply(
+/// What putting points back on this frame needs.
+struct Putting<'a> {
+    mesh: &'a MeshFrame,
+    surface: &'a Surface<'a>,
+    transfer: &'a TransferSettings,
+    threshold: f32,
+}
+
+impl Putting<'_> {
+    /// Moves `point` to the surface where `at` says its segments carry it,
+    /// anchors it there, says it is inferred (no more confident than a held
+    /// point), and logs it. `false`, and nothing moved, where no surface
+    /// lies within `at.max_snap`: the body is not there either.
+    fn put(
         &self,
         point: &mut TrackedPoint,
-        snap: &NormalSnap,
-        mesh: &MeshFrame,
+        at: &PutBack,
         anchor: Option<&mut AnchorState>,
         log: Option<&mut RepairedPoints>,
-        threshold: f32,
-    ) {
+    ) -> bool {
+        let Some(snap) = self
+            .surface
+            .snap_with_normal(
+                at.expected,
+                at.normal,
+                self.transfer.snap_min_cos,
+                self.transfer.snap_search,
+            )
+            .filter(|s| s.distance <= at.max_snap)
+        else {
+            return false;
+        };
         if let Some(log) = log {
             log.0.push(Repair {
-                frame: self.frame,
-                joint: self.joint,
-                side: self.key.1,
+                frame: self.mesh.frame_index,
+                joint: at.joint,
+                side: at.key.1,
                 moved: point.current.distance(snap.point),
-                torn: self.torn,
+                torn: at.torn,
             });
         }
         point.current = snap.point;
         point.location = Some(snap.location);
         point.snap_distance = snap.distance;
         point.confidence = point.confidence.min(HELD_CONFIDENCE);
-        point.flagged = point.reported_confidence() < threshold;
+        point.flagged = point.reported_confidence() < self.threshold;
         if let Some(anchor) = anchor {
             // Its latest reference put it there; its origin still says
             // where it belongs.
-            if let Some(r) = anchor.references.get_mut(&self.key) {
+            if let Some(r) = anchor.references.get_mut(&at.key) {
                 r.recent = None;
             }
             anchor
                 .edges
-                .insert(self.key, triangle_edges(mesh, snap.location));
+                .insert(at.key, triangle_edges(self.mesh, snap.location));
             // Put here, not anchored here by a transfer: carried on as it
             // rides from now.
-            anchor.origins.remove(&self.key);
+            anchor.origins.remove(&at.key);
         }
+        true
     }
 }
 
@@ -265,6 +291,12 @@ pub fn repair_jumps(
     let surface = Surface {
         mesh,
         index: &index.0,
+    };
+    let putting = Putting {
+        mesh,
+        surface: &surface,
+        transfer: &transfer,
+        threshold: settings.confidence_threshold,
     };
     let last_poses = std::mem::take(&mut kept.poses);
     // A segment's motion since the last frame, where both poses are sure.
@@ -313,29 +345,20 @@ pub fn repair_jumps(
                     let Some(normal) = kept.points.get(&(entity, side)).map(|m| m.normal) else {
                         continue;
                     };
-                    let snap = surface
-                        .snap_with_normal(
-                            expected,
-                            carry.normal(normal),
-                            transfer.snap_min_cos,
-                            transfer.snap_search,
-                        )
-                        .filter(|s| s.distance <= gate);
-                    if let Some(snap) = snap {
-                        let put = PutBack {
-                            frame: mesh.frame_index,
-                            joint,
-                            key: (entity, side),
-                            torn: true,
-                        };
-                        put.apply(
-                            pair.get_mut(side),
-                            &snap,
-                            mesh,
-                            anchor.as_deref_mut(),
-                            log.as_deref_mut(),
-                            settings.confidence_threshold,
-                        );
+                    let at = PutBack {
+                        joint,
+                        key: (entity, side),
+                        torn: true,
+                        expected,
+                        normal: carry.normal(normal),
+                        max_snap: gate,
+                    };
+                    if putting.put(
+                        pair.get_mut(side),
+                        &at,
+                        anchor.as_deref_mut(),
+                        log.as_deref_mut(),
+                    ) {
                         repaired += 1;
                     }
                 }
@@ -393,34 +416,22 @@ pub fn repair_jumps(
                 let Some(normal) = kept.points.get(&(entity, side)).map(|m| m.normal) else {
                     continue;
                 };
-                let Some(snap) = surface
-                    .snap_with_normal(
-                        expected,
-                        carry.normal(normal),
-                        transfer.snap_min_cos,
-                        transfer.snap_search,
-                    )
-                    // No surface where the segments say the point is: the
-                    // body is not there either, and moving it would not help.
-                    .filter(|s| s.distance <= gate)
-                else {
-                    continue;
-                };
-                let put = PutBack {
-                    frame: mesh.frame_index,
+                let at = PutBack {
                     joint,
                     key: (entity, side),
                     torn: false,
+                    expected,
+                    normal: carry.normal(normal),
+                    max_snap: gate,
                 };
-                put.apply(
+                if putting.put(
                     pair.get_mut(side),
-                    &snap,
-                    mesh,
+                    &at,
                     anchor.as_deref_mut(),
                     log.as_deref_mut(),
-                    settings.confidence_threshold,
-                );
-                repaired += 1;
+                ) {
+                    repaired += 1;
+                }
             }
         }
     }

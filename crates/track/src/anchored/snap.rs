@@ -351,7 +351,9 @@ pub fn anchored_snap(
                     point.snap_distance = moved.snap_distance;
                     point.confidence = transfer_confidence(&moved, &scale);
                     point.drift_confidence = drift_confidence(&moved, &scale);
-                    state.last_motion.insert((job.pair, job.side), moved.motion);
+                    state
+                        .last_motion
+                        .insert((job.pair, job.side), moved.velocity());
                 }
                 None => {
                     // Nothing to register against: the plain closest point, and say so.

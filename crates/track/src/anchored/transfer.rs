@@ -97,6 +97,10 @@ pub struct Transferred {
     pub motion: RigidMotion,
     /// The registration's own figures.
     pub fit: IcpFit,
+    /// How much of its least-seen motion the registration could not see,
+    /// 0..1: the smaller of the small patch's and (where it was fitted) the
+    /// coarse patch's [`IcpFit::unseen`].
+    pub unseen_share: f32,
     /// The point's (denoised) position on the last old frame.
     pub start: Vec3,
     /// Its surface normal there.
@@ -132,11 +136,36 @@ pub fn carry_with(
         snap_distance: snap.distance,
         normal_cos: snap.normal_cos,
         motion,
+        unseen_share: fit.unseen,
         fit,
         start,
         start_normal,
         unseen: UnseenDrift::default(),
     })
+}
+
+/// A blind share at or below which a transfer's motion is kept whole as the
+/// next frame's prediction (see [`Transferred::velocity`]); from it to a
+/// wholly blind fit the share kept falls to none. Of 0.5, 0.6, 0.8 and 0.9
+/// on the report's takes rebuilt every frame, 0.6 gave the most
+/// (`docs/accuracy-report.md`).
+pub const VELOCITY_BLIND_FLOOR: f32 = 0.6;
+
+impl Transferred {
+    /// The motion that predicts the next frame where nothing else does (a
+    /// mesh rebuilt every frame): this transfer's motion, as far as its
+    /// registration saw it. Along a motion the fit was blind to (a limb's
+    /// slide along itself) the motion is only the prediction it started
+    /// from; repeated as the next prediction, an error made there once
+    /// would repeat on every frame, since no later fit sees it either. So
+    /// the motion is kept whole up to a blind share of
+    /// [`VELOCITY_BLIND_FLOOR`] and shrunk towards standing still beyond,
+    /// to nothing for a wholly blind fit.
+    #[must_use]
+    pub fn velocity(&self) -> RigidMotion {
+        let seen = ((1.0 - self.unseen_share) / (1.0 - VELOCITY_BLIND_FLOOR)).clamp(0.0, 1.0);
+        RigidMotion::IDENTITY.towards(&self.motion, f64::from(seen), self.start.as_dvec3())
+    }
 }
 
 fn evaluate(positions: &[Vec3], triangles: &[[u32; 3]], at: SurfaceLocation) -> Option<Vec3> {
@@ -330,7 +359,7 @@ fn transfer_sampled(
     // Each candidate: the motion, the small patch's fit, and the unseen step
     // (see `UnseenDrift`): how far the fits moved the point off the raw
     // prediction, times the share of the motion neither patch could see.
-    let mut best: Option<(RigidMotion, IcpFit, f32)> = None;
+    let mut best: Option<(RigidMotion, IcpFit, f32, f32)> = None;
     for raw in &predictions {
         let (prediction, coarse_unseen) = match &coarse {
             Some((points, normals, icp)) => {
@@ -347,15 +376,17 @@ fn transfer_sampled(
         let correction = motion.apply(start).distance(raw.apply(start));
         let step = correction * fit.unseen.min(coarse_unseen);
         let good = fit.inlier_share >= 0.5;
-        if best.is_none_or(|(_, b, _)| fit.inlier_share > b.inlier_share) {
-            best = Some((motion, fit, step));
+        if best.is_none_or(|(_, b, _, _)| fit.inlier_share > b.inlier_share) {
+            best = Some((motion, fit, step, fit.unseen.min(coarse_unseen)));
         }
         if good {
             break;
         }
     }
-    let (motion, fit, step) = best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none(), 0.0));
+    let (motion, fit, step, unseen_share) =
+        best.unwrap_or((RigidMotion::IDENTITY, IcpFit::none(), 0.0, 1.0));
     let mut carried = carry_with(motion, start, n1, fit, surface, settings)?;
+    carried.unseen_share = unseen_share;
     // Without per-vertex history the prediction is the last transfer's
     // motion, and its error where the fit is blind repeats.
     carried.unseen = UnseenDrift::step(step, linear.is_none());
@@ -598,6 +629,9 @@ pub fn transfer_with_references(
     let through = |mut carried: Transferred, reference: &PatchReference| {
         let drift = chained_drift.towards(reference.unseen, 1.0 - carried.fit.unseen);
         carried.unseen = drift;
+        // It started where the chained transfer put the point: what that
+        // (with its coarse patch) could not see, the reference did not either.
+        carried.unseen_share = chained.unseen_share;
         (carried, drift)
     };
     let Some(origin) = &references.origin else {
@@ -656,6 +690,7 @@ pub fn transfer_with_references(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::{DQuat, DVec3};
     use voltrack_core::MeshFrame;
     use voltrack_spatial::TriangleBvh;
 
@@ -754,6 +789,69 @@ mod tests {
             coarse < 0.55 * small,
             "coarse patch error {coarse}, small {small}"
         );
+    }
+
+    #[test]
+    fn a_motion_the_registration_could_not_see_is_not_repeated_as_the_next_prediction() {
+        // Rebuilt every frame, the limb still, but the last transfer's motion
+        // (the prediction) slides 12 mm along it: the small patch sees a
+        // cylinder and cannot tell, so it keeps the slide.
+        let slide = RigidMotion {
+            rotation: DQuat::IDENTITY,
+            translation: DVec3::new(0.0, 0.012, 0.0),
+        };
+        across_rebuild(1, 0.0, |segment, surface, location, start| {
+            let settings = TransferSettings {
+                coarse_patch_factor: 1.0,
+                ..TransferSettings::for_body(1.75)
+            };
+            let moved = transfer_point(segment, location, Some(slide), surface, &settings).unwrap();
+            assert!(
+                moved.unseen_share > 0.95,
+                "unseen share {}",
+                moved.unseen_share
+            );
+            let kept = moved.motion.apply(start) - start;
+            assert!(kept.y > 0.011, "the fit kept {} m of the slide", kept.y);
+            // What it could not see it does not predict again.
+            let next = moved.velocity().apply(moved.start) - moved.start;
+            assert!(next.length() < 1e-4, "next prediction {next:?}");
+        });
+    }
+
+    #[test]
+    fn a_velocity_shrinks_from_the_blind_floor_to_standing_still() {
+        let start = Vec3::new(0.0, 0.5, 0.0);
+        let motion = RigidMotion::about(
+            start.as_dvec3(),
+            DQuat::from_rotation_x(0.2),
+            DVec3::new(0.0, 0.01, 0.0),
+        );
+        let moved = |unseen_share: f32| {
+            let transferred = Transferred {
+                point: start,
+                location: SurfaceLocation {
+                    triangle: 0,
+                    barycentric: Vec3::X,
+                },
+                snap_distance: 0.0,
+                normal_cos: 1.0,
+                motion,
+                fit: IcpFit::none(),
+                unseen_share,
+                start,
+                start_normal: Vec3::Z,
+                unseen: UnseenDrift::default(),
+            };
+            let v = transferred.velocity();
+            (v.apply(start).y - start.y, v.angle_rad())
+        };
+        let whole = moved(VELOCITY_BLIND_FLOOR);
+        assert!((whole.0 - 0.01).abs() < 1e-6 && (whole.1 - 0.2).abs() < 1e-6);
+        let half = moved(0.5 * (1.0 + VELOCITY_BLIND_FLOOR));
+        assert!((half.0 - 0.005).abs() < 1e-6 && (half.1 - 0.1).abs() < 1e-6);
+        let none = moved(1.0);
+        assert!(none.0.abs() < 1e-9 && none.1.abs() < 1e-9);
     }
 
     /// A still limb, rebuilt `k`: a flattened tube (a forearm's section) with a

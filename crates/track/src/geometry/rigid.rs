@@ -84,6 +84,19 @@ impl RigidMotion {
         2.0 * w.acos()
     }
 
+    /// The motion `share` (0..1) of the way from `self` to `target`: the
+    /// rotation slerped, `centre` moved along the straight line between
+    /// where the two put it.
+    #[must_use]
+    pub fn towards(&self, target: &RigidMotion, share: f64, centre: DVec3) -> RigidMotion {
+        let rotation = self.rotation.slerp(target.rotation, share).normalize();
+        let to = self.apply_f64(centre).lerp(target.apply_f64(centre), share);
+        RigidMotion {
+            rotation,
+            translation: to - rotation * centre,
+        }
+    }
+
     /// Whether every component is finite.
     #[must_use]
     pub fn is_finite(&self) -> bool {
@@ -111,5 +124,26 @@ mod tests {
         assert!((a.inverse().apply(a.apply(p)) - p).length() < 1e-6);
         // About its centre, the centre only translates.
         assert!((a.apply(Vec3::X) - Vec3::new(1.0, 2.0, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn part_of_the_way_to_a_motion() {
+        let a = RigidMotion::about(
+            DVec3::new(1.0, 0.0, 0.0),
+            DQuat::from_rotation_z(0.3),
+            DVec3::new(0.0, 2.0, 0.0),
+        );
+        let centre = DVec3::new(0.5, 0.5, 0.0);
+        assert_eq!(
+            RigidMotion::IDENTITY.towards(&a, 0.0, centre),
+            RigidMotion::IDENTITY
+        );
+        let whole = RigidMotion::IDENTITY.towards(&a, 1.0, centre);
+        let p = Vec3::new(0.2, -0.4, 0.9);
+        assert!((whole.apply(p) - a.apply(p)).length() < 1e-6);
+        let half = RigidMotion::IDENTITY.towards(&a, 0.5, centre);
+        assert!((half.angle_rad() - 0.15).abs() < 1e-9);
+        let expected = (centre + a.apply_f64(centre)) / 2.0;
+        assert!((half.apply_f64(centre) - expected).length() < 1e-9);
     }
 }

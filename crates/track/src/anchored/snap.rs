@@ -50,7 +50,8 @@ impl BodySize {
 /// Per-point state the anchored snap keeps between frames.
 #[derive(Resource, Debug, Default, Clone)]
 pub struct AnchorState {
-    /// Each point's patch motion over its last transfer, keyed by pair and side.
+    /// Each point's last transfer's [`Transferred::velocity`](super::Transferred::velocity):
+    /// its prediction when the old mesh lived a single frame. Keyed by pair and side.
     pub last_motion: HashMap<(Entity, PairSide), RigidMotion>,
     /// Each pair's shape: its frame-0 width and layout, its last sound offset.
     pub shapes: HashMap<Entity, PairShape>,

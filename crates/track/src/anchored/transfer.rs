@@ -188,8 +188,8 @@ fn vertex_normal(positions: &[Vec3], adjacency: &VertexAdjacency, v: u32) -> Vec
 }
 
 /// Carries the point at `location` of `old` onto `surface`. `last_motion`
-/// is the patch's motion over the previous frame, used as the prediction
-/// when the old segment has a single frame (a rebuild every frame).
+/// is the prediction when the old segment has a single frame (a rebuild
+/// every frame): the last transfer's [`Transferred::velocity`].
 /// `None` if the location does not exist on the old mesh or the new surface
 /// is empty.
 #[must_use]

@@ -54,7 +54,7 @@ pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};
 pub use tear::EdgeJitter;
 pub use transfer::{
-    OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred, carry_with,
-    transfer_point, transfer_with_references,
+    OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred,
+    VELOCITY_BLIND_FLOOR, carry_with, transfer_point, transfer_with_references,
 };
 pub use unseen::UnseenDrift;

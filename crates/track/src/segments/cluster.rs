@@ -1,7 +1,8 @@
 //! Choosing a segment's cluster of virtual markers on frame 0.
 //!
 //! A marker is a vertex of frame 0's mesh that belongs to one bone clearly:
-//! along its middle (away from the joints, where skin folds), within a few
+//! along its middle (a tenth of the bone away from the joints, where skin
+//! folds), within a few
 //! limb radii of the bone, facing away from it, and much nearer to it than
 //! to any other bone. Of those, a farthest-point sample spreads the markers
 //! over the whole segment, so that their errors are independent and the
@@ -58,7 +59,12 @@ impl Default for ClusterSettings {
     fn default() -> Self {
         Self {
             markers: 40,
-            span: (0.2, 0.8),
+            // A tenth of the bone from each joint: near enough to reach the
+            // limb's tapers, which pin the pose along it, and clear of the
+            // joint's fold. Of 0–1, 0.1–0.9, 0.15–0.85 and 0.2–0.8 on the
+            // report's takes, it gave the best joint centres
+            // (`docs/accuracy-report.md`).
+            span: (0.1, 0.9),
             max_radii: 1.6,
             clearance: 1.5,
             min_normal_cos: 0.5,
@@ -216,7 +222,7 @@ mod tests {
             let mut angles = Vec::new();
             for &v in markers {
                 let (s, _) = bone.locate(p[v as usize]);
-                assert!((0.2..=0.8).contains(&s), "s = {s}");
+                assert!((settings.span.0..=settings.span.1).contains(&s), "s = {s}");
                 angles.push(p[v as usize].z.atan2(p[v as usize].y));
             }
             // Spread all round the limb, not on one side.

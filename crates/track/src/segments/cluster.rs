@@ -2,9 +2,8 @@
 //!
 //! A marker is a vertex of frame 0's mesh that belongs to one bone clearly:
 //! along its middle (a tenth of the bone away from the joints, where skin
-//! folds), within a few
-//! limb radii of the bone, facing away from it, and much nearer to it than
-//! to any other bone. Of those, a farthest-point sample spreads the markers
+//! folds), within a few limb radii of the bone, facing away from it, and
+//! much nearer to it than to any other bone. Of those, a farthest-point sample spreads the markers
 //! over the whole segment, so that their errors are independent and the
 //! segment's shape (not a single cylinder) pins its pose.
 

@@ -55,6 +55,6 @@ pub use surface::{NormalSnap, Surface, face_normal};
 pub use tear::EdgeJitter;
 pub use transfer::{
     OldSegment, PatchReference, PatchReferences, TransferSettings, Transferred,
-    VELOCITY_BLIND_FLOOR, carry_with, transfer_point, transfer_with_references,
+    VELOCITY_BLIND_FLOOR, carry_with, deadband, transfer_point, transfer_with_references,
 };
 pub use unseen::UnseenDrift;

@@ -37,6 +37,12 @@ pub struct TransferSettings {
     /// Farthest a transfer's given start may be from where the point rides
     /// and still be taken (see [`transfer_with_references`]).
     pub start_gate: f32,
+    /// Without per-vertex history, how much of the coarse patch's correction
+    /// of the point is taken off as registration error (see [`deadband`]).
+    pub coarse_deadband: f32,
+    /// The same for the small patch's correction of a blind fit, in full
+    /// for a wholly blind one, none at or below [`VELOCITY_BLIND_FLOOR`].
+    pub patch_deadband: f32,
 }
 
 impl TransferSettings {
@@ -67,6 +73,14 @@ impl TransferSettings {
             // twice that let skin that stretched under a neighbourhood carry
             // points off (`docs/accuracy-report.md`).
             start_gate: 0.0015 * s,
+            // 1.75 mm and 0.9 mm at 1.75 m: above the few tenths of a
+            // millimetre by which two rebuilds of a still limb register,
+            // well below a walking limb's misprediction (5–90 mm a frame).
+            // Of 0.5, 1 and 2 ‰ for the coarse patch and 0, 0.25 and 0.5 ‰
+            // for the small one, on the report's takes rebuilt every frame,
+            // these did best on the whole (`docs/accuracy-report.md`).
+            coarse_deadband: 0.001 * s,
+            patch_deadband: 0.0005 * s,
         }
     }
 }
@@ -142,6 +156,28 @@ pub fn carry_with(
         start_normal,
         unseen: UnseenDrift::default(),
     })
+}
+
+/// `fitted` with its correction of `point` from `raw` shrunk by `band`
+/// (mesh units): none of a correction under it, and the rest of a larger one
+/// less it (soft thresholding), rotation and translation alike.
+///
+/// Rebuilt every frame, a point has no history and no reference that holds:
+/// each registration's error is added to it, frame after frame. Two rebuilds
+/// of a still limb register a few tenths of a millimetre apart, and on a
+/// limb, whose slide along itself a fit sees weakly, such errors do not
+/// average out: a still leg slid 30 mm up itself over 270 frames, where the
+/// published method's closest point (which never moves along the surface)
+/// stayed put. A correction under the deadband is more likely that error
+/// than a motion, so the point is only snapped; a real misprediction (mm to
+/// cm on a walking limb) is taken but for the deadband.
+#[must_use]
+pub fn deadband(raw: &RigidMotion, fitted: &RigidMotion, point: Vec3, band: f32) -> RigidMotion {
+    let correction = fitted.apply(point).distance(raw.apply(point));
+    if correction <= band {
+        return *raw;
+    }
+    raw.towards(fitted, f64::from(1.0 - band / correction), point.as_dvec3())
 }
 
 /// A blind share at or below which a transfer's motion is kept whole as the
@@ -365,6 +401,7 @@ fn transfer_sampled(
             Some((points, normals, icp)) => {
                 let (motion, fit) = register(points, normals, icp, raw);
                 if fit.inlier_share >= 0.5 {
+                    let motion = deadband(raw, &motion, start, settings.coarse_deadband);
                     (motion, fit.unseen)
                 } else {
                     (*raw, 1.0)
@@ -372,7 +409,15 @@ fn transfer_sampled(
             }
             None => (*raw, 1.0),
         };
-        let (motion, fit) = register(&now, &normals, &settings.icp, &prediction);
+        let (mut motion, fit) = register(&now, &normals, &settings.icp, &prediction);
+        if linear.is_none() {
+            // Only a blind fit's correction: where the patch sees, its fit
+            // is sound and a deadband would only make it lag.
+            let blind = ((fit.unseen.min(coarse_unseen) - VELOCITY_BLIND_FLOOR)
+                / (1.0 - VELOCITY_BLIND_FLOOR))
+                .clamp(0.0, 1.0);
+            motion = deadband(&prediction, &motion, start, blind * settings.patch_deadband);
+        }
         let correction = motion.apply(start).distance(raw.apply(start));
         let step = correction * fit.unseen.min(coarse_unseen);
         let good = fit.inlier_share >= 0.5;
@@ -770,25 +815,32 @@ mod tests {
         // A rebuild every frame: one old frame, so no per-vertex history.
         let (small, coarse) = across_rebuild(1, 0.012, |segment, surface, location, start| {
             let truth = start + Vec3::new(0.0, 0.012, 0.0);
-            let error = |coarse_patch_factor: f32| {
+            let error = |coarse_patch_factor: f32, coarse_deadband: f32| {
                 let settings = TransferSettings {
                     coarse_patch_factor,
+                    coarse_deadband,
                     ..TransferSettings::for_body(1.75)
                 };
                 let moved = transfer_point(segment, location, None, surface, &settings).unwrap();
                 moved.point.distance(truth)
             };
-            (error(1.0), error(2.0))
+            let banded = TransferSettings::for_body(1.75).coarse_deadband;
+            (
+                error(1.0, 0.0),
+                [error(2.0, 0.0), error(2.0, banded) - banded],
+            )
         });
         // The small patch sees a cylinder and keeps its prediction (no
         // motion); the coarse one reaches the bulge and recovers at least
         // half of the 12 mm slide in one rebuild (the rest is damped towards
-        // the prediction, as a weakly seen direction is).
+        // the prediction, as a weakly seen direction is), less its deadband.
         assert!(small > 0.011, "small patch error {small}");
-        assert!(
-            coarse < 0.55 * small,
-            "coarse patch error {coarse}, small {small}"
-        );
+        for coarse in coarse {
+            assert!(
+                coarse < 0.55 * small,
+                "coarse patch error {coarse}, small {small}"
+            );
+        }
     }
 
     #[test]
@@ -816,6 +868,65 @@ mod tests {
             // What it could not see it does not predict again.
             let next = moved.velocity().apply(moved.start) - moved.start;
             assert!(next.length() < 1e-4, "next prediction {next:?}");
+        });
+    }
+
+    #[test]
+    fn a_correction_under_the_deadband_is_dropped_and_a_larger_one_shortened() {
+        let point = Vec3::new(0.0, 0.5, 0.0);
+        let raw = RigidMotion::about(
+            point.as_dvec3(),
+            DQuat::from_rotation_z(0.1),
+            DVec3::new(0.01, 0.0, 0.0),
+        );
+        let corrected = |by: DVec3| {
+            RigidMotion {
+                rotation: DQuat::IDENTITY,
+                translation: by,
+            }
+            .after(&raw)
+        };
+        let small = corrected(DVec3::new(0.0, 0.0005, 0.0));
+        assert_eq!(deadband(&raw, &small, point, 0.001), raw);
+        let large = corrected(DVec3::new(0.0, 0.004, 0.0));
+        let kept = deadband(&raw, &large, point, 0.001);
+        let moved = kept.apply(point) - raw.apply(point);
+        assert!(
+            (moved - Vec3::new(0.0, 0.003, 0.0)).length() < 1e-6,
+            "{moved:?}"
+        );
+        assert!((kept.angle_rad() - 0.1).abs() < 1e-9);
+        let whole = deadband(&raw, &large, point, 0.0);
+        assert!(whole.apply(point).distance(large.apply(point)) < 1e-9);
+    }
+
+    #[test]
+    fn a_still_limb_rebuilt_every_frame_is_only_snapped() {
+        // One old frame: no per-vertex history, so the last transfer's
+        // motion (here none) predicts, and the patches register the new
+        // triangulation of the same surface a little off.
+        across_rebuild(1, 0.0, |segment, surface, location, start| {
+            let slid = |settings: &TransferSettings| {
+                let moved = transfer_point(segment, location, None, surface, settings).unwrap();
+                let normal = face_normal(
+                    &surface.mesh.positions,
+                    &surface.mesh.triangles,
+                    moved.location.triangle,
+                );
+                let d = moved.point - start;
+                (d - normal * d.dot(normal)).length()
+            };
+            let settings = TransferSettings::for_body(1.75);
+            let plain = slid(&TransferSettings {
+                coarse_deadband: 0.0,
+                patch_deadband: 0.0,
+                ..settings
+            });
+            let banded = slid(&settings);
+            // Plain, the patches slide it some 0.05 mm, and every rebuild
+            // would add as much again.
+            assert!(plain > 2e-5, "the plain registration slid it {plain} m");
+            assert!(banded < 1e-6, "slid {banded} m along the surface");
         });
     }
 

@@ -76,9 +76,9 @@ impl TransferSettings {
             // 1.75 mm and 0.9 mm at 1.75 m: above the few tenths of a
             // millimetre by which two rebuilds of a still limb register,
             // well below a walking limb's misprediction (5–90 mm a frame).
-            // Of 0.5, 1 and 2 ‰ for the coarse patch and 0, 0.25 and 0.5 ‰
-            // for the small one, on the report's takes rebuilt every frame,
-            // these did best on the whole (`docs/accuracy-report.md`).
+            // Of 1 and 2 ‰ for the coarse patch (0.5 ‰ on a few takes) and
+            // 0, 0.25 and 0.5 ‰ for the small one, on takes rebuilt every
+            // frame, these did best on the whole (`docs/accuracy-report.md`).
             coarse_deadband: 0.001 * s,
             patch_deadband: 0.0005 * s,
         }

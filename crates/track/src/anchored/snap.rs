@@ -70,6 +70,11 @@ pub struct AnchorState {
     /// topology as the last, and that a transfer carried afresh (their
     /// segments may carry them better: see [`crate::segments::repair`]).
     pub torn: Vec<(Entity, PairSide)>,
+    /// Whether the last rebuild's old mesh lived a single frame. With this
+    /// rebuild's, the points are in a run of meshes rebuilt every frame,
+    /// where transfers take their corrections less a deadband (see
+    /// [`deadband`](super::deadband)).
+    pub last_rebuild_single: bool,
 }
 
 /// Edge lengths of the triangle under `at` (what the tear test compares).
@@ -175,6 +180,7 @@ pub fn anchored_snap(
     let same_topology = t > 0 && history.topology() == Some(mesh.topology);
     if t == 0 {
         *body = BodySize::of(mesh);
+        state.last_rebuild_single = false;
     }
     let threshold = settings.confidence_threshold;
     let use_frame1 = t == 1 && !same_topology;
@@ -282,6 +288,22 @@ pub fn anchored_snap(
     let surface = Surface { mesh, index };
     if !jobs.is_empty() {
         history.adjacency();
+        // In a run of meshes rebuilt every frame nothing else holds a still
+        // part, and each registration's error would add up. Where a single
+        // frame's mesh comes between longer ones the reference patches hold
+        // it, and a deadband would only drop some of a moving limb's
+        // correction (`docs/accuracy-report.md`).
+        let single = history.frames().len() < 2;
+        let in_run = std::mem::replace(&mut state.last_rebuild_single, single) && single;
+        let transfer = if in_run {
+            transfer
+        } else {
+            TransferSettings {
+                coarse_deadband: 0.0,
+                patch_deadband: 0.0,
+                ..transfer
+            }
+        };
         let results: Vec<Option<(Transferred, PatchReferences)>> = {
             let history = &*history;
             let frames: Vec<&[Vec3]> = history.frames().iter().map(Vec::as_slice).collect();

@@ -19,6 +19,11 @@
 //!   origin (the patch of the first mesh it was carried from, kept for the
 //!   whole take); when neither fits, the last mesh's patch becomes the
 //!   latest reference ([`PatchReferences`]).
+//! - Rebuilt every frame, a point has no per-vertex history: its prediction
+//!   is its last transfer's motion as far as the fits saw it
+//!   ([`Transferred::velocity`]), and in a run of such meshes each
+//!   registration's correction is taken less a deadband ([`deadband`]), so
+//!   that the fits' small errors do not add up on a still part.
 //! - Each pair is held to its shape ([`hold`]): a point whose pair's width
 //!   jumps, and which strains the skeleton and jolts more than its partner,
 //!   rode off with another body part; it is put back beside its partner

@@ -39,6 +39,8 @@ pub struct TransferSettings {
     pub start_gate: f32,
     /// Without per-vertex history, how much of the coarse patch's correction
     /// of the point is taken off as registration error (see [`deadband`]).
+    /// The anchored Snap stage keeps both deadbands only in a run of meshes
+    /// rebuilt every frame, and sets them to zero elsewhere.
     pub coarse_deadband: f32,
     /// The same for the small patch's correction of a blind fit, in full
     /// for a wholly blind one, none at or below [`VELOCITY_BLIND_FLOOR`].

@@ -77,6 +77,28 @@ pub struct AnchorState {
     pub last_rebuild_single: bool,
 }
 
+/// Whether this frame's transfers are in a run of meshes rebuilt every
+/// frame: it is a rebuild (`rebuilt`), its old mesh lived a single frame
+/// (`old_frames`, the frames the old topology segment kept), and so did
+/// the last rebuild's (`last_rebuild_single`, updated here). In such a
+/// run nothing else holds a still part, and each registration's error
+/// would add up, so transfers take their corrections less a deadband.
+/// Where a single frame's mesh comes between longer ones the reference
+/// patches hold it, and a deadband would only drop some of a moving
+/// limb's correction (`docs/accuracy-report.md`). A torn triangle's
+/// transfer within a segment is no rebuild, and leaves the record alone.
+pub(crate) fn in_rebuilt_run(
+    last_rebuild_single: &mut bool,
+    rebuilt: bool,
+    old_frames: usize,
+) -> bool {
+    if !rebuilt {
+        return false;
+    }
+    let single = old_frames < 2;
+    std::mem::replace(last_rebuild_single, single) && single
+}
+
 /// Edge lengths of the triangle under `at` (what the tear test compares).
 pub(crate) fn triangle_edges(mesh: &MeshFrame, at: SurfaceLocation) -> [f32; 3] {
     let Some(&[i, j, k]) = mesh.triangles.get(at.triangle as usize) else {
@@ -269,6 +291,12 @@ pub fn anchored_snap(
         }
     }
 
+    let in_run = t > 0
+        && in_rebuilt_run(
+            &mut state.last_rebuild_single,
+            !same_topology,
+            history.frames().len(),
+        );
     let transfer = TransferSettings::for_body(body.0);
     let scale = ConfidenceScale::for_body(body.0);
     // Within a segment the index is needed only to carry a point or to put
@@ -288,13 +316,6 @@ pub fn anchored_snap(
     let surface = Surface { mesh, index };
     if !jobs.is_empty() {
         history.adjacency();
-        // In a run of meshes rebuilt every frame nothing else holds a still
-        // part, and each registration's error would add up. Where a single
-        // frame's mesh comes between longer ones the reference patches hold
-        // it, and a deadband would only drop some of a moving limb's
-        // correction (`docs/accuracy-report.md`).
-        let single = history.frames().len() < 2;
-        let in_run = std::mem::replace(&mut state.last_rebuild_single, single) && single;
         let transfer = if in_run {
             transfer
         } else {
@@ -637,5 +658,43 @@ impl TrackPlugin for AnchoredSnapPlugin {
             .resource_mut::<FramePreps>()
             .add(PrepareAdjacency::default());
         pipeline.add_systems(anchored_snap.in_set(TrackSystems::Snap));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::in_rebuilt_run;
+
+    /// The frames after frame 0 of a take whose meshes live `lengths`
+    /// frames each, with a torn triangle's transfer on every frame within a
+    /// segment: for each rebuild, whether it is in a run of meshes rebuilt
+    /// every frame.
+    fn runs(lengths: &[usize]) -> Vec<bool> {
+        let mut last_single = false;
+        let mut out = Vec::new();
+        for (k, &length) in lengths.iter().enumerate() {
+            if k > 0 {
+                // The rebuild that starts this segment; the old one kept its frames.
+                out.push(in_rebuilt_run(&mut last_single, true, lengths[k - 1]));
+            }
+            for kept in 1..length {
+                // Within the segment (a tear), on its `kept + 1`th frame.
+                assert!(!in_rebuilt_run(&mut last_single, false, kept));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn only_a_rebuild_after_two_single_frame_meshes_is_in_a_run() {
+        // Rebuilt every frame: from the second rebuild on.
+        assert_eq!(runs(&[1, 1, 1, 1]), [false, true, true]);
+        // A single frame's mesh between longer ones is no run, and the
+        // tears within the long ones do not make one.
+        assert_eq!(runs(&[5, 1, 5, 1, 5]), [false, false, false, false]);
+        assert_eq!(
+            runs(&[2, 1, 1, 3, 1, 1, 1]),
+            [false, false, true, false, false, true]
+        );
     }
 }

@@ -319,11 +319,7 @@ pub fn anchored_snap(
         let transfer = if in_run {
             transfer
         } else {
-            TransferSettings {
-                coarse_deadband: 0.0,
-                patch_deadband: 0.0,
-                ..transfer
-            }
+            transfer.without_deadband()
         };
         let results: Vec<Option<(Transferred, PatchReferences)>> = {
             let history = &*history;

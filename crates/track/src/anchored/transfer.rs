@@ -85,6 +85,16 @@ impl TransferSettings {
             patch_deadband: 0.0005 * s,
         }
     }
+
+    /// These settings with both deadbands off: corrections taken whole.
+    #[must_use]
+    pub fn without_deadband(self) -> Self {
+        Self {
+            coarse_deadband: 0.0,
+            patch_deadband: 0.0,
+            ..self
+        }
+    }
 }
 
 /// The old segment a point is carried from.
@@ -919,11 +929,7 @@ mod tests {
                 (d - normal * d.dot(normal)).length()
             };
             let settings = TransferSettings::for_body(1.75);
-            let plain = slid(&TransferSettings {
-                coarse_deadband: 0.0,
-                patch_deadband: 0.0,
-                ..settings
-            });
+            let plain = slid(&settings.without_deadband());
             let banded = slid(&settings);
             // Plain, the patches slide it some 0.05 mm, and every rebuild
             // would add as much again.

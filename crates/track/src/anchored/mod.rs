@@ -54,6 +54,7 @@ pub use history::{
 pub use hold::{PairShape, lost_side, skeleton_strain, worth_holding};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
 pub use origin::AnchorOrigin;
+pub(crate) use snap::in_rebuilt_run;
 pub(crate) use snap::triangle_edges;
 pub use snap::{AnchorState, AnchoredSnapPlugin, BodySize, anchored_snap};
 pub use surface::{NormalSnap, Surface, face_normal};

@@ -25,6 +25,11 @@
 //!   [`crate::centre::pose_lost`]) is registered again from where the pairs
 //!   put those centres, with frame 0's layout: on a mesh rebuilt every
 //!   frame a pose random-walks, and a lost one would not come back.
+//!   In a run of meshes rebuilt every frame a fit within
+//!   [`RUN_POSE_DEADBAND`] of where the cluster was expected leaves the
+//!   expected pose, and a larger one is taken but for the band
+//!   ([`pose_deadband`]): there each fit's small error would otherwise stay
+//!   in the pose, and a still limb's pose walk away.
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from
@@ -55,7 +60,9 @@ use bevy_ecs::prelude::*;
 use voltrack_core::{Pipeline, TrackPlugin, TrackSystems};
 
 pub use cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
-pub use pose::{PoseFit, fit_pose, predict_pose};
+pub use pose::{
+    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, fit_pose, pose_deadband, predict_pose,
+};
 pub use system::{Cluster, Marker, PoseRecord, SegmentClusters, track_segments};
 
 /// Segment poses from marker clusters: [`track_segments`] in the Snap stage,

@@ -132,6 +132,59 @@ pub fn predict_pose(history: &[RigidMotion], centroid0: Vec3) -> RigidMotion {
     }
 }
 
+/// How far, as a share of body size (RMS over the cluster's markers), a
+/// pose fitted on a mesh rebuilt every frame may differ from its
+/// reference before the difference counts as motion (1.75 mm at 1.75 m).
+/// In a run of such meshes every registration starts from the shape the
+/// last frame saw, nothing rides the surface, and each fit's small error
+/// would be carried on: over 270 frames a still shin's pose carried its
+/// knee up to 100 mm off (`docs/accuracy-report.md`). Of 0.05 %, 0.07 %
+/// and 0.1 % on the report's every-frame takes, 0.1 % did about as well as
+/// 0.07 % and is the points' deadband too.
+pub const RUN_POSE_DEADBAND: f32 = 0.001;
+
+/// The share of the predicted motion since the last pose that the
+/// deadband's reference takes: the prediction extrapolates the poses'
+/// own steps, and on a still segment a step the deadband let through
+/// would be repeated. Half did better than none or all of it on the
+/// report's every-frame takes.
+pub const RUN_POSE_VELOCITY_SHARE: f64 = 0.5;
+
+/// The pose a fit leaves in a run of meshes rebuilt every frame: the
+/// `reference` (where the cluster is expected to be) while `fitted` is
+/// within `band` of it, RMS over the frame-0 `layout` of the markers the
+/// fit used; beyond, the fit less the band (moved `1 − band / rms` of the
+/// way, about the layout's centroid), so that a moving segment is never
+/// more than the band behind its registrations. The reference without a
+/// layout.
+#[must_use]
+pub fn pose_deadband(
+    reference: &RigidMotion,
+    fitted: &RigidMotion,
+    layout: &[Vec3],
+    band: f32,
+) -> RigidMotion {
+    if layout.is_empty() {
+        return *reference;
+    }
+    let n = layout.len() as f64;
+    let rms = (layout
+        .iter()
+        .map(|&l| {
+            fitted
+                .apply_f64(l.as_dvec3())
+                .distance_squared(reference.apply_f64(l.as_dvec3()))
+        })
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    if rms <= f64::from(band) {
+        return *reference;
+    }
+    let centroid = layout.iter().map(|l| l.as_dvec3()).sum::<DVec3>() / n;
+    reference.towards(fitted, 1.0 - f64::from(band) / rms, centroid)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,5 +272,41 @@ mod tests {
                 assert!((at(&|t| t * t) - 1.0).abs() < 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn a_fit_within_the_deadband_leaves_the_reference_and_a_larger_one_is_shortened() {
+        let layout = layout();
+        let reference = RigidMotion::about(
+            DVec3::ZERO,
+            DQuat::from_rotation_z(0.1),
+            DVec3::new(0.01, 0.0, 0.0),
+        );
+        let rms = |a: &RigidMotion, b: &RigidMotion| {
+            (layout
+                .iter()
+                .map(|&l| f64::from(a.apply(l).distance_squared(b.apply(l))))
+                .sum::<f64>()
+                / layout.len() as f64)
+                .sqrt()
+        };
+        // A 1 mm slide under a 2 mm band: nothing of it is taken.
+        let slid = RigidMotion {
+            translation: reference.translation + DVec3::new(0.0, 0.001, 0.0),
+            ..reference
+        };
+        assert_eq!(pose_deadband(&reference, &slid, &layout, 0.002), reference);
+        // A 10 mm slide and a 3° turn: taken but for the band.
+        let moved = RigidMotion::about(
+            DVec3::ZERO,
+            DQuat::from_rotation_x(3f64.to_radians()) * reference.rotation,
+            reference.translation + DVec3::new(0.0, 0.01, 0.0),
+        );
+        let held = pose_deadband(&reference, &moved, &layout, 0.002);
+        let behind = rms(&held, &moved);
+        assert!((behind - 0.002).abs() < 2e-4, "{behind}");
+        assert!(rms(&held, &reference) > 0.008);
+        // No markers: the reference.
+        assert_eq!(pose_deadband(&reference, &moved, &[], 0.002), reference);
     }
 }

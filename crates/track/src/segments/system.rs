@@ -11,7 +11,9 @@ use voltrack_core::{
 use voltrack_spatial::{IndexState, SnapError, SurfaceIndex};
 
 use super::cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
-use super::pose::{PoseFit, fit_pose, predict_pose};
+use super::pose::{
+    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, fit_pose, pose_deadband, predict_pose,
+};
 use crate::anchored::{BodySize, NormalSnap, Surface, falloff};
 use crate::geometry::RigidMotion;
 
@@ -122,6 +124,9 @@ pub struct SegmentClusters {
     topology: Option<TopologyKey>,
     /// Frames of the current topology segment so far.
     segment_frames: usize,
+    /// Whether the last rebuild's old mesh lived a single frame (see
+    /// [`crate::anchored::in_rebuilt_run`]).
+    last_rebuild_single: bool,
 }
 
 /// Registration rounds of a cluster onto a rebuilt mesh.
@@ -532,7 +537,19 @@ fn registration(
 }
 
 /// Fits the cluster's pose to its located markers, records it, and returns it.
-fn refit(cluster: &mut Cluster, body_size: f32) -> Option<PoseFit> {
+/// In a run of meshes rebuilt every frame (`run`), the pose is the fit
+/// less [`RUN_POSE_DEADBAND`] from the cluster's expected pose (see
+/// [`pose_deadband`]).
+fn refit(cluster: &mut Cluster, body_size: f32, run: bool) -> Option<PoseFit> {
+    let expected = run.then(|| {
+        let last = cluster.history.first().copied().unwrap_or_default();
+        let predicted = predict_pose(&cluster.history, cluster.centroid0);
+        last.towards(
+            &predicted,
+            RUN_POSE_VELOCITY_SHARE,
+            cluster.centroid0.as_dvec3(),
+        )
+    });
     let (from, to): (Vec<Vec3>, Vec<Vec3>) = cluster
         .markers
         .iter()
@@ -541,7 +558,10 @@ fn refit(cluster: &mut Cluster, body_size: f32) -> Option<PoseFit> {
         .unzip();
     let fit = fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS).filter(|f| f.motion.is_finite());
     cluster.fit = fit;
-    let fit = fit?;
+    let mut fit = fit?;
+    if let Some(expected) = expected {
+        fit.motion = pose_deadband(&expected, &fit.motion, &from, RUN_POSE_DEADBAND * body_size);
+    }
     cluster.history.insert(0, fit.motion);
     cluster.history.truncate(super::pose::PREDICTION_FRAMES);
     let back = fit.motion.inverse();
@@ -585,8 +605,9 @@ pub fn track_segments(
         state.body_size = body_size;
         state.topology = Some(mesh.topology);
         state.segment_frames = 1;
+        state.last_rebuild_single = false;
         for cluster in &mut state.clusters {
-            refit(cluster, body_size);
+            refit(cluster, body_size, false);
             commands.entity(cluster.joint).insert(SegmentPose::IDENTITY);
         }
         return Ok(());
@@ -598,6 +619,9 @@ pub fn track_segments(
     // layout the registration then meets the whole deformation since frame
     // 0 at every frame, and the last frame's shape registers better.
     let from_last = rebuilt && state.segment_frames == 1;
+    // Rebuilt every frame, each fit's small error would be carried on.
+    let old_frames = state.segment_frames;
+    let run = crate::anchored::in_rebuilt_run(&mut state.last_rebuild_single, rebuilt, old_frames);
     state.segment_frames = if rebuilt { 1 } else { state.segment_frames + 1 };
     if rebuilt {
         if let Some(mut index_state) = index_state {
@@ -643,7 +667,7 @@ pub fn track_segments(
         let Ok(mut pose) = poses.get_mut(cluster.joint) else {
             continue;
         };
-        match refit(cluster, body_size) {
+        match refit(cluster, body_size, run) {
             Some(fit) => {
                 *pose = SegmentPose {
                     rotation: fit.motion.rotation_f32(),
@@ -772,7 +796,7 @@ mod tests {
                 .collect();
             let mut cluster = limb_cluster(riding, turned);
             register(&mut cluster, &surface, body_size, from_last);
-            twist_deg(&refit(&mut cluster, body_size).unwrap().motion)
+            twist_deg(&refit(&mut cluster, body_size, false).unwrap().motion)
         };
         let from_layout = twist_after_rebuild(false);
         // One registration takes back about half of it (each rebuild then
@@ -783,6 +807,55 @@ mod tests {
         // turn: the drift the layout undoes.
         let from_seen = twist_after_rebuild(true);
         assert!(from_seen > 7.0, "twist kept {from_seen}°");
+    }
+
+    #[test]
+    fn a_still_limb_rebuilt_every_frame_keeps_its_pose_in_a_run() {
+        // The flat limb has not moved, but every frame is a new
+        // triangulation with its own 0.3 mm ripple: each registration
+        // (from the shape the last frame saw) is a little off.
+        let rebuild = |frame: usize| {
+            let k = frame as f32;
+            let at = |y: f32, phi: f32| {
+                let ripple = 1.0 + 0.01 * (37.0 * y + 5.0 * phi + 1.3 * k).sin();
+                Vec3::new(0.04 * phi.cos() * ripple, y, 0.025 * phi.sin() * ripple)
+            };
+            let mesh = crate::test_meshes::tube(
+                50 + frame % 7,
+                40 + frame % 5,
+                0.1 * k,
+                (-0.2, 0.2),
+                at,
+                "rippled flat limb",
+            );
+            let index = TriangleBvh::build(&mesh.positions, &mesh.triangles).unwrap();
+            (mesh, index)
+        };
+        let body_size = 1.75;
+        let track = |run: bool| {
+            let mut cluster = limb_cluster(flat_limb_markers(), RigidMotion::IDENTITY);
+            let mut walk = 0.0f32;
+            for frame in 1..40 {
+                let (mesh, index) = rebuild(frame);
+                let surface = Surface {
+                    mesh: &mesh,
+                    index: &index,
+                };
+                register(&mut cluster, &surface, body_size, true);
+                let pose = refit(&mut cluster, body_size, run).unwrap().motion;
+                walk = walk.max(pose.apply(Vec3::new(0.0, 0.2, 0.0)).length() - 0.2);
+                walk = walk.max(pose.translation.length() as f32);
+            }
+            walk
+        };
+        let plain = track(false);
+        let held = track(true);
+        // Each fit is well within the deadband of the still pose: none is taken.
+        assert!(held < 1e-6, "held pose moved {held}");
+        assert!(
+            plain > 1e-3,
+            "the plain fits walked under 1 mm: the test shows nothing ({plain})"
+        );
     }
 
     #[test]

@@ -29,7 +29,9 @@
 //!   [`RUN_POSE_DEADBAND`] of where the cluster was expected leaves the
 //!   expected pose, and a larger one is taken but for the band
 //!   ([`pose_deadband`]): there each fit's small error would otherwise stay
-//!   in the pose, and a still limb's pose walk away.
+//!   in the pose, and a still limb's pose walk away. The fit's turn about
+//!   the bone is taken whole (a centre on the bone hardly moves with it,
+//!   and a twisting forearm would lag).
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from

@@ -559,7 +559,14 @@ fn refit(cluster: &mut Cluster, body_size: f32, run: bool) -> Option<PoseFit> {
     let fit = fit_pose(&from, &to, 0.001 * body_size, FIT_ROUNDS).filter(|f| f.motion.is_finite());
     cluster.fit = fit;
     let mut fit = fit?;
-    if let Some(expected) = expected {
+    if let Some(mut expected) = expected {
+        // The fit's turn about the bone is taken whole: a centre on the bone
+        // hardly moves with it, and held back it would lag a twisting
+        // forearm by degrees (the pronation).
+        let axis = expected.rotation * cluster.axis0.as_dvec3();
+        let twist = twist_about(fit.motion.rotation * expected.rotation.inverse(), axis);
+        let centre = expected.apply_f64(cluster.centroid0.as_dvec3());
+        expected = RigidMotion::about(centre, twist, DVec3::ZERO).after(&expected);
         fit.motion = pose_deadband(&expected, &fit.motion, &from, RUN_POSE_DEADBAND * body_size);
     }
     cluster.history.insert(0, fit.motion);
@@ -570,6 +577,19 @@ fn refit(cluster: &mut Cluster, body_size: f32, run: bool) -> Option<PoseFit> {
         marker.local_count += 1;
     }
     Some(fit)
+}
+
+/// The part of `turn` about the unit `axis` (swing-twist decomposition);
+/// none about a zero axis or for a half turn across it.
+fn twist_about(turn: DQuat, axis: DVec3) -> DQuat {
+    let turn = if turn.w < 0.0 { -turn } else { turn };
+    let along = DVec3::new(turn.x, turn.y, turn.z).dot(axis);
+    let twist = DQuat::from_xyzw(axis.x * along, axis.y * along, axis.z * along, turn.w);
+    if twist.length() > 1e-12 {
+        twist.normalize()
+    } else {
+        DQuat::IDENTITY
+    }
 }
 
 /// A pose's confidence: its residual against 0.4 % of body size, and the
@@ -807,6 +827,43 @@ mod tests {
         // turn: the drift the layout undoes.
         let from_seen = twist_after_rebuild(true);
         assert!(from_seen > 7.0, "twist kept {from_seen}°");
+    }
+
+    #[test]
+    fn the_twist_about_an_axis_is_what_is_left_of_a_turn_after_its_swing() {
+        let axis = DVec3::new(1.0, 2.0, 2.0) / 3.0;
+        let twist = DQuat::from_axis_angle(axis, 0.7);
+        let swing = DQuat::from_axis_angle(axis.any_orthonormal_vector(), 0.4);
+        let found = twist_about(swing * twist, axis);
+        assert!(found.angle_between(twist) < 1e-9, "{found:?}");
+        // A turn across the axis has no twist; nor has anything about no axis.
+        assert!(twist_about(swing, axis).angle_between(DQuat::IDENTITY) < 1e-9);
+        assert_eq!(twist_about(swing * twist, DVec3::ZERO), DQuat::IDENTITY);
+    }
+
+    #[test]
+    fn in_a_run_a_twist_about_the_bone_is_taken_whole() {
+        // The markers turned 3° about the limb: 1–2 mm each, under the
+        // deadband, which would hold the pose still.
+        let turned = turn_about_limb(3.0);
+        let markers = flat_limb_markers()
+            .into_iter()
+            .map(|m| Marker {
+                location: Some(SurfaceLocation {
+                    triangle: 0,
+                    barycentric: Vec3::X,
+                }),
+                current: turned.apply(m.layout0),
+                ..m
+            })
+            .collect();
+        let mut cluster = limb_cluster(markers, RigidMotion::IDENTITY);
+        let pose = refit(&mut cluster, 1.75, true).unwrap().motion;
+        assert!(
+            (twist_deg(&pose) - 3.0).abs() < 0.01,
+            "{}°",
+            twist_deg(&pose)
+        );
     }
 
     #[test]

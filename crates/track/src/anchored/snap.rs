@@ -82,7 +82,8 @@ pub struct AnchorState {
 /// (`old_frames`, the frames the old topology segment kept), and so did
 /// the last rebuild's (`last_rebuild_single`, updated here). In such a
 /// run nothing else holds a still part, and each registration's error
-/// would add up, so transfers take their corrections less a deadband.
+/// would add up, so transfers take their corrections less a deadband
+/// (and the segment poses theirs: [`crate::segments::pose_deadband`]).
 /// Where a single frame's mesh comes between longer ones the reference
 /// patches hold it, and a deadband would only drop some of a moving
 /// limb's correction (`docs/accuracy-report.md`). A torn triangle's

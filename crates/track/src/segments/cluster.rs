@@ -150,7 +150,12 @@ pub fn choose_markers(
 
 /// `count` of `candidates` spread out: the one nearest `seed` first, then
 /// repeatedly the one farthest from all chosen.
-fn farthest_points(positions: &[Vec3], candidates: &[u32], count: usize, seed: Vec3) -> Vec<u32> {
+pub(crate) fn farthest_points(
+    positions: &[Vec3],
+    candidates: &[u32],
+    count: usize,
+    seed: Vec3,
+) -> Vec<u32> {
     let at = |v: u32| positions[v as usize];
     let mut nearest = vec![f32::INFINITY; candidates.len()];
     let mut chosen = Vec::with_capacity(count.min(candidates.len()));

@@ -57,13 +57,15 @@ pub mod cluster;
 pub mod pose;
 pub mod repair;
 mod system;
+pub mod trunk;
 
 use bevy_ecs::prelude::*;
 use voltrack_core::{Pipeline, TrackPlugin, TrackSystems};
 
 pub use cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
 pub use pose::{
-    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, fit_pose, pose_deadband, predict_pose,
+    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, SEEN_STEP_DAMPING, fit_pose,
+    pose_deadband, predict_pose, predict_seen_step,
 };
 pub use system::{Cluster, Marker, PoseRecord, SegmentClusters, track_segments};
 

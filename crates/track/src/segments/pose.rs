@@ -3,7 +3,7 @@
 
 use glam::{DQuat, DVec3, Vec3};
 
-use crate::geometry::{RigidMotion, fit_rigid_weighted, solve_symmetric};
+use crate::geometry::{RigidMotion, SymmetricEigen, fit_rigid_weighted, solve_symmetric};
 
 /// A robust fit of a marker cluster's frame-0 layout onto its current positions.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,6 +132,84 @@ pub fn predict_pose(history: &[RigidMotion], centroid0: Vec3) -> RigidMotion {
     }
 }
 
+/// The damping [`predict_seen_step`] measures a direction's blindness by,
+/// per marker: the patch registration's (`IcpSettings::damping` of
+/// [`crate::anchored::TransferSettings::for_body`]), so that a cluster and a
+/// tracked point call the same motion unseen.
+pub const SEEN_STEP_DAMPING: f64 = 0.02;
+
+/// The pose one frame on from `history` (newest first) when nothing rides
+/// the surface (a mesh rebuilt every frame): the last step repeated, as far
+/// as the cluster's shape could see it. `surface` holds the markers' last
+/// positions and unit normals. A limb's middle is nearly a cylinder, and a
+/// registration cannot see it slide along itself: there the fit keeps the
+/// prediction it started from, and repeated (or extrapolated) as the next
+/// prediction, that motion would run on unseen; on the capture-like
+/// every-frame takes the upper arms' and thighs' poses slid 100 mm along
+/// their bones within 15 frames. So the step is split along the
+/// eigen-directions of the markers' point-to-plane normal equations and
+/// each part kept by how well the shape sees it: whole up to a blind share
+/// of `blind_floor`, none for a wholly blind one (as a tracked point's
+/// velocity, [`crate::anchored::Transferred::velocity`]); the blind share of
+/// a direction is `λ / (μ + λ)` for its eigenvalue `μ` and the damping's
+/// `λ = damping × markers`.
+#[must_use]
+pub fn predict_seen_step(
+    history: &[RigidMotion],
+    centroid0: Vec3,
+    surface: &[(Vec3, Vec3)],
+    damping: f64,
+    blind_floor: f64,
+) -> RigidMotion {
+    let [newest, previous, ..] = history else {
+        return history.first().copied().unwrap_or_default();
+    };
+    if surface.is_empty() {
+        return *newest;
+    }
+    let c = newest.apply_f64(centroid0.as_dvec3());
+    let lever = (surface
+        .iter()
+        .map(|(p, _)| p.as_dvec3().distance_squared(c))
+        .sum::<f64>()
+        / surface.len() as f64)
+        .sqrt()
+        .max(1e-9);
+    let mut h = [[0.0f64; 6]; 6];
+    for &(p, n) in surface {
+        let n = n.as_dvec3();
+        let arm = (p.as_dvec3() - c).cross(n) / lever;
+        let row = [arm.x, arm.y, arm.z, n.x, n.y, n.z];
+        for (i, hi) in h.iter_mut().enumerate() {
+            for (j, hij) in hi.iter_mut().enumerate() {
+                *hij += row[i] * row[j];
+            }
+        }
+    }
+    let mut turn = newest.rotation * previous.rotation.inverse();
+    if turn.w < 0.0 {
+        turn = -turn;
+    }
+    let omega = turn.to_scaled_axis() * lever;
+    let shift = c - previous.apply_f64(centroid0.as_dvec3());
+    let step = [omega.x, omega.y, omega.z, shift.x, shift.y, shift.z];
+    let lambda = damping * surface.len() as f64;
+    let eigen = SymmetricEigen::new(&h);
+    let mut kept = [0.0f64; 6];
+    for (mu, e) in eigen.values.iter().zip(&eigen.vectors) {
+        let blind = lambda / (mu.max(0.0) + lambda);
+        let share = ((1.0 - blind) / (1.0 - blind_floor)).clamp(0.0, 1.0);
+        let along: f64 = e.iter().zip(&step).map(|(a, b)| a * b).sum();
+        for (k, ek) in kept.iter_mut().zip(e) {
+            *k += share * along * ek;
+        }
+    }
+    let rotation = DQuat::from_scaled_axis(DVec3::new(kept[0], kept[1], kept[2]) / lever);
+    let motion =
+        RigidMotion::about(c, rotation, DVec3::new(kept[3], kept[4], kept[5])).after(newest);
+    if motion.is_finite() { motion } else { *newest }
+}
+
 /// How far, as a share of body size (RMS over the cluster's markers), a
 /// pose fitted on a mesh rebuilt every frame may differ from its
 /// reference before the difference counts as motion (1.75 mm at 1.75 m).
@@ -200,6 +278,84 @@ mod tests {
                 )
             })
             .collect()
+    }
+
+    /// Markers on a cylinder of radius 4 cm along y (a limb's middle), with
+    /// outward normals; or, `capped`, with a ring on a cap that faces +y.
+    fn limb_surface(capped: bool) -> Vec<(Vec3, Vec3)> {
+        let mut out = Vec::new();
+        for ring in 0..5 {
+            for k in 0..8 {
+                let a = k as f32 / 8.0 * std::f32::consts::TAU;
+                let radial = Vec3::new(a.cos(), 0.0, a.sin());
+                out.push((radial * 0.04 + Vec3::Y * (0.05 * ring as f32 - 0.1), radial));
+            }
+        }
+        if capped {
+            for k in 0..8 {
+                let a = k as f32 / 8.0 * std::f32::consts::TAU;
+                out.push((Vec3::new(0.02 * a.cos(), 0.12, 0.02 * a.sin()), Vec3::Y));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_step_along_a_limb_it_cannot_see_is_not_repeated() {
+        // The last step: 6 mm across the limb (x) and 10 mm along it (y).
+        let step = DVec3::new(0.006, 0.010, 0.0);
+        let newest = RigidMotion::about(DVec3::ZERO, DQuat::IDENTITY, step);
+        let history = [newest, RigidMotion::IDENTITY];
+        let next = predict_seen_step(
+            &history,
+            Vec3::ZERO,
+            &limb_surface(false),
+            SEEN_STEP_DAMPING,
+            0.6,
+        );
+        let moved = next.translation - newest.translation;
+        // Across is seen and repeated whole; along the cylinder nothing is.
+        assert!((moved.x - step.x).abs() < 1e-4, "{moved:?}");
+        assert!(moved.y.abs() < 1e-4, "{moved:?}");
+        assert!(next.rotation.angle_between(DQuat::IDENTITY) < 1e-6);
+        // The plain prediction repeats the slide the markers never saw.
+        let plain = predict_pose(&history, Vec3::ZERO);
+        assert!((plain.translation.y - 2.0 * step.y).abs() < 1e-9);
+        // With the limb's end in view the slide is seen, and repeated.
+        let capped = predict_seen_step(
+            &history,
+            Vec3::ZERO,
+            &limb_surface(true),
+            SEEN_STEP_DAMPING,
+            0.6,
+        );
+        let moved = capped.translation - newest.translation;
+        assert!((moved - step).length() < 1e-4, "{moved:?}");
+    }
+
+    #[test]
+    fn a_seen_step_keeps_its_turn_and_needs_two_poses() {
+        let turn = DQuat::from_axis_angle(DVec3::Z, 0.05);
+        let newest = RigidMotion::about(DVec3::ZERO, turn, DVec3::ZERO);
+        let history = [newest, RigidMotion::IDENTITY];
+        // A turn about z swings the cylinder's axis: seen, and repeated.
+        let next = predict_seen_step(
+            &history,
+            Vec3::ZERO,
+            &limb_surface(false),
+            SEEN_STEP_DAMPING,
+            0.6,
+        );
+        assert!((next.rotation.angle_between(DQuat::IDENTITY) - 0.1).abs() < 1e-4);
+        // One pose, or no surface: the last pose stands.
+        assert_eq!(
+            predict_seen_step(&history[..1], Vec3::ZERO, &limb_surface(false), 0.02, 0.6),
+            newest
+        );
+        assert_eq!(
+            predict_seen_step(&history, Vec3::ZERO, &[], 0.02, 0.6),
+            newest
+        );
     }
 
     #[test]

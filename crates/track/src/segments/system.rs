@@ -12,9 +12,11 @@ use voltrack_spatial::{IndexState, SnapError, SurfaceIndex};
 
 use super::cluster::{Bone, ClusterSettings, choose_markers, vertex_normals};
 use super::pose::{
-    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, fit_pose, pose_deadband, predict_pose,
+    PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, SEEN_STEP_DAMPING, fit_pose,
+    pose_deadband, predict_pose, predict_seen_step,
 };
-use crate::anchored::{BodySize, NormalSnap, Surface, falloff};
+use super::trunk::{build_trunks, pin_along_bone};
+use crate::anchored::{BodySize, NormalSnap, Surface, VELOCITY_BLIND_FLOOR, falloff};
 use crate::geometry::RigidMotion;
 
 /// One virtual marker of a segment's cluster.
@@ -35,6 +37,19 @@ pub struct Marker {
 }
 
 impl Marker {
+    /// A marker riding `location` of frame 0, at `position` with `normal`.
+    #[must_use]
+    pub fn at(location: SurfaceLocation, position: Vec3, normal: Vec3) -> Self {
+        Self {
+            location: Some(location),
+            layout0: position,
+            normal0: normal,
+            current: position,
+            local_sum: Vec3::ZERO,
+            local_count: 0,
+        }
+    }
+
     /// Its position in frame 0's space as the current topology segment saw
     /// it, or its layout before any frame did.
     #[must_use]
@@ -127,6 +142,8 @@ pub struct SegmentClusters {
     /// Whether the last rebuild's old mesh lived a single frame (see
     /// [`crate::anchored::in_rebuilt_run`]).
     last_rebuild_single: bool,
+    /// The trunk's parts (see [`super::trunk`]), each with the root joints it carries.
+    trunks: Vec<(Cluster, Vec<Entity>)>,
 }
 
 /// Registration rounds of a cluster onto a rebuilt mesh.
@@ -135,7 +152,7 @@ const REGISTRATION_ROUNDS: usize = 6;
 /// Robust reweighting rounds of a pose fit.
 const FIT_ROUNDS: usize = 4;
 
-type JointQuery<'w, 's> = Query<
+pub(super) type JointQuery<'w, 's> = Query<
     'w,
     's,
     (
@@ -148,7 +165,7 @@ type JointQuery<'w, 's> = Query<
 >;
 
 /// Frame 0's joint centre (calibrated, or the pairs' midpoint) and pair width of each joint.
-fn frame0_joints(
+pub(super) fn frame0_joints(
     joints: &JointQuery<'_, '_>,
     pairs: &Query<&PointPair>,
 ) -> HashMap<Entity, (Vec3, f32)> {
@@ -325,7 +342,7 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_l
             }
         })
         .collect();
-    let predicted = predict_pose(&cluster.history, cluster.centroid0);
+    let predicted = cluster_prediction(cluster, from_last);
     let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
     // The prediction is trusted unless its registration lost markers that
     // the last pose's keeps: along a limb both keep most markers, and the
@@ -536,6 +553,29 @@ fn registration(
     snaps
 }
 
+/// The pose a registration starts from: on a mesh rebuilt every frame
+/// (`from_last`), the last step as far as the cluster's shape sees it
+/// ([`predict_seen_step`]); otherwise the quadratic prediction.
+fn cluster_prediction(cluster: &Cluster, from_last: bool) -> RigidMotion {
+    if !from_last {
+        return predict_pose(&cluster.history, cluster.centroid0);
+    }
+    let last = cluster.history.first().copied().unwrap_or_default();
+    let surface: Vec<(Vec3, Vec3)> = cluster
+        .markers
+        .iter()
+        .filter(|m| m.location.is_some())
+        .map(|m| (m.current, last.rotate(m.normal0)))
+        .collect();
+    predict_seen_step(
+        &cluster.history,
+        cluster.centroid0,
+        &surface,
+        SEEN_STEP_DAMPING,
+        f64::from(VELOCITY_BLIND_FLOOR),
+    )
+}
+
 /// Fits the cluster's pose to its located markers, records it, and returns it.
 /// In a run of meshes rebuilt every frame (`run`), the pose is the fit
 /// less [`RUN_POSE_DEADBAND`] from the cluster's expected pose (see
@@ -543,7 +583,7 @@ fn registration(
 fn refit(cluster: &mut Cluster, body_size: f32, run: bool) -> Option<PoseFit> {
     let expected = run.then(|| {
         let last = cluster.history.first().copied().unwrap_or_default();
-        let predicted = predict_pose(&cluster.history, cluster.centroid0);
+        let predicted = cluster_prediction(cluster, true);
         last.towards(
             &predicted,
             RUN_POSE_VELOCITY_SHARE,
@@ -622,10 +662,21 @@ pub fn track_segments(
         let body_size = BodySize::of(mesh).0;
         let cluster_settings = state.settings;
         state.clusters = build_clusters(mesh, &joints, &pairs, &cluster_settings, body_size);
+        state.trunks = build_trunks(
+            mesh,
+            &joints,
+            &pairs,
+            &state.clusters,
+            &cluster_settings,
+            body_size,
+        );
         state.body_size = body_size;
         state.topology = Some(mesh.topology);
         state.segment_frames = 1;
         state.last_rebuild_single = false;
+        for (trunk, _) in &mut state.trunks {
+            refit(trunk, body_size, false);
+        }
         for cluster in &mut state.clusters {
             refit(cluster, body_size, false);
             commands.entity(cluster.joint).insert(SegmentPose::IDENTITY);
@@ -666,8 +717,16 @@ pub fn track_segments(
             }
             register(cluster, &surface, body_size, from_last);
         }
+        for (trunk, _) in &mut state.trunks {
+            register(trunk, &surface, body_size, from_last);
+        }
     } else {
-        for cluster in &mut state.clusters {
+        let state = &mut *state;
+        for cluster in state
+            .clusters
+            .iter_mut()
+            .chain(state.trunks.iter_mut().map(|t| &mut t.0))
+        {
             for marker in &mut cluster.markers {
                 if let Some(p) = marker.location.and_then(|l| mesh.evaluate(l)) {
                     marker.current = p;
@@ -677,7 +736,39 @@ pub fn track_segments(
             }
         }
     }
-    for cluster in &mut state.clusters {
+    let mut trunk_pose: HashMap<Entity, RigidMotion> = HashMap::new();
+    for (trunk, roots) in &mut state.trunks {
+        if let Some(fit) = refit(trunk, body_size, run) {
+            for &r in roots.iter() {
+                trunk_pose.insert(r, fit.motion);
+            }
+        }
+    }
+    // Parents first: a cluster's pin reads its parent's pose of this frame.
+    let parent_of: Vec<Option<usize>> = state
+        .clusters
+        .iter()
+        .map(|c| state.clusters.iter().position(|p| p.child == c.joint))
+        .collect();
+    let depth = |mut k: usize| {
+        let mut d = 0;
+        while let Some(p) = parent_of[k] {
+            k = p;
+            d += 1;
+            if d > parent_of.len() {
+                break;
+            }
+        }
+        d
+    };
+    let mut order: Vec<usize> = (0..state.clusters.len()).collect();
+    order.sort_by_key(|&k| depth(k));
+    for k in order {
+        let parent_pose = match parent_of[k] {
+            Some(p) => state.clusters[p].history.first().copied(),
+            None => trunk_pose.get(&state.clusters[k].joint).copied(),
+        };
+        let cluster = &mut state.clusters[k];
         let total = cluster.markers.len();
         let located = cluster
             .markers
@@ -689,9 +780,14 @@ pub fn track_segments(
         };
         match refit(cluster, body_size, run) {
             Some(fit) => {
+                // Rebuilt every frame, nothing else sees a limb slide along itself.
+                if from_last && let Some(parent) = parent_pose {
+                    pin_along_bone(cluster, &parent);
+                }
+                let motion = cluster.history[0];
                 *pose = SegmentPose {
-                    rotation: fit.motion.rotation_f32(),
-                    translation: fit.motion.translation.as_vec3(),
+                    rotation: motion.rotation_f32(),
+                    translation: motion.translation.as_vec3(),
                     residual: fit.residual,
                     confidence: pose_confidence(&fit, located, total, body_size),
                 };
@@ -907,11 +1003,14 @@ mod tests {
         };
         let plain = track(false);
         let held = track(true);
-        // Each fit is well within the deadband of the still pose: none is taken.
+        // Each fit is well within the deadband of the still pose: none is
+        // taken. Without it the fits walk: 56 mm when each registration
+        // started from the plain prediction, 0.35 mm from the seen step
+        // (`predict_seen_step`), which no longer repeats the blind slide.
         assert!(held < 1e-6, "held pose moved {held}");
         assert!(
-            plain > 1e-3,
-            "the plain fits walked under 1 mm: the test shows nothing ({plain})"
+            plain > 1e-4,
+            "the plain fits walked under 0.1 mm: the test shows nothing ({plain})"
         );
     }
 

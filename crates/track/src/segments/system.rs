@@ -15,7 +15,7 @@ use super::pose::{
     PoseFit, RUN_POSE_DEADBAND, RUN_POSE_VELOCITY_SHARE, SEEN_STEP_DAMPING, fit_pose,
     pose_deadband, predict_pose, predict_seen_step,
 };
-use super::trunk::{build_trunks, pin_along_bone};
+use super::trunk::{build_trunks, gap_along_bone, pin_along_bone};
 use crate::anchored::{BodySize, NormalSnap, Surface, VELOCITY_BLIND_FLOOR, falloff};
 use crate::geometry::RigidMotion;
 
@@ -83,6 +83,10 @@ pub struct Cluster {
     pub fit: Option<PoseFit>,
     /// How sure the poses were over the frames so far.
     pub record: PoseRecord,
+    /// How far along the bone the parent's pose carried the segment's first
+    /// joint from where its own put it, on the last frame outside a run of
+    /// meshes rebuilt every frame (see [`super::trunk::pin_along_bone`]).
+    pub held_gap: f32,
 }
 
 /// A segment's pose confidence over the frames tracked so far.
@@ -305,6 +309,7 @@ fn build_clusters(
                 history: Vec::new(),
                 fit: None,
                 record: PoseRecord::default(),
+                held_gap: 0.0,
             }
         })
         .collect()
@@ -324,8 +329,16 @@ fn build_clusters(
 /// (on the every-frame takes it did worse on the whole). A foot that
 /// strikes the floor stops at once and the prediction overshoots: when the
 /// registration from the prediction loses a fifth of the markers, the last
-/// pose is tried as a start too, and wins if it keeps a quarter more.
-fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_last: bool) {
+/// pose is tried as a start too, and wins if it keeps a quarter more. In a
+/// run of meshes rebuilt every frame (`run`) the prediction is the seen
+/// step ([`predict_seen_step`]).
+fn register(
+    cluster: &mut Cluster,
+    surface: &Surface<'_>,
+    body_size: f32,
+    from_last: bool,
+    run: bool,
+) {
     // A marker that was an outlier of the last fit starts again from its layout.
     let outlier = |m: &Marker, fit: Option<PoseFit>, last: &RigidMotion| {
         fit.is_some_and(|f| last.apply(m.layout0).distance(m.current) > 3.0 * f.scale)
@@ -342,7 +355,7 @@ fn register(cluster: &mut Cluster, surface: &Surface<'_>, body_size: f32, from_l
             }
         })
         .collect();
-    let predicted = cluster_prediction(cluster, from_last);
+    let predicted = cluster_prediction(cluster, run);
     let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
     // The prediction is trusted unless its registration lost markers that
     // the last pose's keeps: along a limb both keep most markers, and the
@@ -553,11 +566,11 @@ fn registration(
     snaps
 }
 
-/// The pose a registration starts from: on a mesh rebuilt every frame
-/// (`from_last`), the last step as far as the cluster's shape sees it
+/// The pose a registration starts from: in a run of meshes rebuilt every
+/// frame (`run`), the last step as far as the cluster's shape sees it
 /// ([`predict_seen_step`]); otherwise the quadratic prediction.
-fn cluster_prediction(cluster: &Cluster, from_last: bool) -> RigidMotion {
-    if !from_last {
+fn cluster_prediction(cluster: &Cluster, run: bool) -> RigidMotion {
+    if !run {
         return predict_pose(&cluster.history, cluster.centroid0);
     }
     let last = cluster.history.first().copied().unwrap_or_default();
@@ -715,10 +728,10 @@ pub fn track_segments(
                     marker.local_count = 0;
                 }
             }
-            register(cluster, &surface, body_size, from_last);
+            register(cluster, &surface, body_size, from_last, run);
         }
         for (trunk, _) in &mut state.trunks {
-            register(trunk, &surface, body_size, from_last);
+            register(trunk, &surface, body_size, from_last, run);
         }
     } else {
         let state = &mut *state;
@@ -781,8 +794,16 @@ pub fn track_segments(
         match refit(cluster, body_size, run) {
             Some(fit) => {
                 // Rebuilt every frame, nothing else sees a limb slide along itself.
-                if from_last && let Some(parent) = parent_pose {
-                    pin_along_bone(cluster, &parent);
+                // In a run of meshes rebuilt every frame nothing else sees a
+                // limb slide along itself: it keeps the offset along its bone
+                // from its parent that the last frame outside the run had.
+                if let Some(parent) = parent_pose {
+                    if run {
+                        let held = cluster.held_gap;
+                        pin_along_bone(cluster, &parent, held);
+                    } else {
+                        cluster.held_gap = gap_along_bone(cluster, &parent);
+                    }
                 }
                 let motion = cluster.history[0];
                 *pose = SegmentPose {
@@ -861,6 +882,7 @@ mod tests {
             history: vec![last],
             fit: None,
             record: PoseRecord::default(),
+            held_gap: 0.0,
         }
     }
 
@@ -911,7 +933,7 @@ mod tests {
                 })
                 .collect();
             let mut cluster = limb_cluster(riding, turned);
-            register(&mut cluster, &surface, body_size, from_last);
+            register(&mut cluster, &surface, body_size, from_last, false);
             twist_deg(&refit(&mut cluster, body_size, false).unwrap().motion)
         };
         let from_layout = twist_after_rebuild(false);
@@ -994,7 +1016,7 @@ mod tests {
                     mesh: &mesh,
                     index: &index,
                 };
-                register(&mut cluster, &surface, body_size, true);
+                register(&mut cluster, &surface, body_size, true, run);
                 let pose = refit(&mut cluster, body_size, run).unwrap().motion;
                 walk = walk.max(pose.apply(Vec3::new(0.0, 0.2, 0.0)).length() - 0.2);
                 walk = walk.max(pose.translation.length() as f32);
@@ -1003,14 +1025,11 @@ mod tests {
         };
         let plain = track(false);
         let held = track(true);
-        // Each fit is well within the deadband of the still pose: none is
-        // taken. Without it the fits walk: 56 mm when each registration
-        // started from the plain prediction, 0.35 mm from the seen step
-        // (`predict_seen_step`), which no longer repeats the blind slide.
+        // Each fit is well within the deadband of the still pose: none is taken.
         assert!(held < 1e-6, "held pose moved {held}");
         assert!(
-            plain > 1e-4,
-            "the plain fits walked under 0.1 mm: the test shows nothing ({plain})"
+            plain > 1e-3,
+            "the plain fits walked under 1 mm: the test shows nothing ({plain})"
         );
     }
 

@@ -175,6 +175,7 @@ fn trunk_part(
         history: Vec::new(),
         fit: None,
         record: PoseRecord::default(),
+        held_gap: 0.0,
     })
 }
 
@@ -191,20 +192,30 @@ fn corner_location(mesh: &MeshFrame, v: u32) -> Option<SurfaceLocation> {
     })
 }
 
-/// Moves the cluster's newest pose along its bone until its proximal
-/// joint is where `parent` (the parent segment's pose of this frame, frame
-/// 0 → now) carries that joint. Across the bone the pose is unchanged.
-pub fn pin_along_bone(cluster: &mut Cluster, parent: &RigidMotion) {
+/// How far along the bone `parent` (the parent segment's pose, frame 0 →
+/// now) carries the cluster's first joint from where its newest pose does.
+#[must_use]
+pub fn gap_along_bone(cluster: &Cluster, parent: &RigidMotion) -> f32 {
+    let Some(pose) = cluster.history.first() else {
+        return 0.0;
+    };
+    let joint0 = cluster.centres0[0];
+    let gap = parent.apply(joint0) - pose.apply(joint0);
+    let along = gap.dot(pose.rotate(cluster.axis0));
+    if along.is_finite() { along } else { 0.0 }
+}
+
+/// Moves the cluster's newest pose along its bone until its first joint is
+/// `held` (mesh units, along the bone) short of where `parent` (the parent
+/// segment's pose of this frame, frame 0 → now) carries that joint. Across
+/// the bone the pose is unchanged.
+pub fn pin_along_bone(cluster: &mut Cluster, parent: &RigidMotion, held: f32) {
+    let shift = gap_along_bone(cluster, parent) - held;
     let Some(pose) = cluster.history.first_mut() else {
         return;
     };
-    let joint0 = cluster.centres0[0];
-    let gap = (parent.apply(joint0) - pose.apply(joint0)).as_dvec3();
     let axis = pose.rotate(cluster.axis0).as_dvec3();
-    let shift = axis * gap.dot(axis);
-    if shift.is_finite() {
-        pose.translation += shift;
-    }
+    pose.translation += axis * f64::from(shift);
 }
 
 #[cfg(test)]
@@ -248,6 +259,7 @@ mod tests {
             history: vec![RigidMotion::IDENTITY],
             fit: None,
             record: PoseRecord::default(),
+            held_gap: 0.0,
         };
         let turn = DQuat::from_axis_angle(DVec3::Z, 30f64.to_radians());
         let bone = turn * DVec3::NEG_Y;
@@ -257,7 +269,7 @@ mod tests {
         cluster.history[0] = slid;
         // The parent carries the joint 10 mm up.
         let parent = RigidMotion::about(DVec3::ZERO, DQuat::IDENTITY, DVec3::new(0.0, 0.01, 0.0));
-        pin_along_bone(&mut cluster, &parent);
+        pin_along_bone(&mut cluster, &parent, 0.0);
         let pinned = cluster.history[0];
         let gap = parent.apply_f64(DVec3::ZERO) - pinned.apply_f64(DVec3::ZERO);
         assert!(gap.dot(bone).abs() < 1e-6, "along the bone: {gap:?}");
@@ -265,5 +277,9 @@ mod tests {
         let moved = pinned.translation - slid.translation;
         assert!(moved.dot(across).abs() < 1e-6, "{moved:?}");
         assert!(pinned.rotation.angle_between(turn) < 1e-12);
+        // Holding the offset the last frame outside a run had: 5 mm short.
+        cluster.history[0] = slid;
+        pin_along_bone(&mut cluster, &parent, 0.005);
+        assert!((gap_along_bone(&cluster, &parent) - 0.005).abs() < 1e-6);
     }
 }

@@ -8,10 +8,16 @@
 //! So the root joints (calibrated joints without a parent: shoulders,
 //! hips) are carried by the trunk's parts, each a cluster of markers
 //! between neighbouring roots (the shoulder girdle, the pelvis), which are
-//! not cylinders; and on a mesh rebuilt every frame each segment's pose is
-//! moved along its bone until its proximal joint is where its parent's pose
-//! (or its trunk part's) carries that joint ([`pin_along_bone`]). Across
-//! the bone the pose is left to its own markers, which see it.
+//! not cylinders; and in a run of meshes rebuilt every frame (the test the
+//! deadbands use) each segment's pose is moved along its bone until its
+//! proximal joint is as far along the bone from where its parent's pose
+//! (or its trunk part's) carries that joint as it was on the last frame
+//! outside the run ([`pin_along_bone`], [`gap_along_bone`]): on a take
+//! rebuilt every frame from the start, right there. A short run thus keeps
+//! what the frames that rode the surface found (pinned to the trunk's
+//! parts outright, RiggedFigure's joints went 2.5 → 17 mm on a take of 1–4
+//! frame meshes). Across the bone the pose is left to its own markers,
+//! which see it.
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

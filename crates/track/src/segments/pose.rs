@@ -300,19 +300,24 @@ mod tests {
         out
     }
 
+    /// The seen step after `history` on the limb's markers.
+    fn seen_step(history: &[RigidMotion], capped: bool) -> RigidMotion {
+        predict_seen_step(
+            history,
+            Vec3::ZERO,
+            &limb_surface(capped),
+            SEEN_STEP_DAMPING,
+            0.6,
+        )
+    }
+
     #[test]
     fn a_step_along_a_limb_it_cannot_see_is_not_repeated() {
         // The last step: 6 mm across the limb (x) and 10 mm along it (y).
         let step = DVec3::new(0.006, 0.010, 0.0);
         let newest = RigidMotion::about(DVec3::ZERO, DQuat::IDENTITY, step);
         let history = [newest, RigidMotion::IDENTITY];
-        let next = predict_seen_step(
-            &history,
-            Vec3::ZERO,
-            &limb_surface(false),
-            SEEN_STEP_DAMPING,
-            0.6,
-        );
+        let next = seen_step(&history, false);
         let moved = next.translation - newest.translation;
         // Across is seen and repeated whole; along the cylinder nothing is.
         assert!((moved.x - step.x).abs() < 1e-4, "{moved:?}");
@@ -322,13 +327,7 @@ mod tests {
         let plain = predict_pose(&history, Vec3::ZERO);
         assert!((plain.translation.y - 2.0 * step.y).abs() < 1e-9);
         // With the limb's end in view the slide is seen, and repeated.
-        let capped = predict_seen_step(
-            &history,
-            Vec3::ZERO,
-            &limb_surface(true),
-            SEEN_STEP_DAMPING,
-            0.6,
-        );
+        let capped = seen_step(&history, true);
         let moved = capped.translation - newest.translation;
         assert!((moved - step).length() < 1e-4, "{moved:?}");
     }
@@ -339,13 +338,7 @@ mod tests {
         let newest = RigidMotion::about(DVec3::ZERO, turn, DVec3::ZERO);
         let history = [newest, RigidMotion::IDENTITY];
         // A turn about z swings the cylinder's axis: seen, and repeated.
-        let next = predict_seen_step(
-            &history,
-            Vec3::ZERO,
-            &limb_surface(false),
-            SEEN_STEP_DAMPING,
-            0.6,
-        );
+        let next = seen_step(&history, false);
         assert!((next.rotation.angle_between(DQuat::IDENTITY) - 0.1).abs() < 1e-4);
         // One pose, or no surface: the last pose stands.
         assert_eq!(

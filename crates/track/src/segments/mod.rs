@@ -31,7 +31,12 @@
 //!   ([`pose_deadband`]): there each fit's small error would otherwise stay
 //!   in the pose, and a still limb's pose walk away. The fit's turn about
 //!   the bone is taken whole (a centre on the bone hardly moves with it,
-//!   and a twisting forearm would lag).
+//!   and a twisting forearm would lag). In such a run the registration
+//!   starts from the last step as far as the markers see it
+//!   ([`predict_seen_step`]: a cluster on a limb's middle cannot see the
+//!   limb slide along itself, and a prediction that repeats the slide runs
+//!   on unseen), and each pose is held along its bone to its parent's, the
+//!   roots to the trunk's parts ([`trunk`]).
 //! - Every frame, the pose is a robust (Cauchy-weighted) rigid fit of the
 //!   markers' frame-0 layout onto their positions ([`pose`]): markers that
 //!   slide or ride another body part weigh little, and start again from

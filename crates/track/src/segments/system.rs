@@ -653,6 +653,27 @@ fn pose_confidence(fit: &PoseFit, located: usize, total: usize, body_size: f32) 
     residual.min(((agree - 0.5) / 0.3).clamp(0.0, 1.0))
 }
 
+/// Each cluster's parent (the cluster that ends at its joint), and the
+/// clusters in an order that visits every parent before its children.
+fn parents_first(clusters: &[Cluster]) -> (Vec<Option<usize>>, Vec<usize>) {
+    let parent_of: Vec<Option<usize>> = clusters
+        .iter()
+        .map(|c| clusters.iter().position(|p| p.child == c.joint))
+        .collect();
+    let depth = |mut k: usize| {
+        let mut d = 0;
+        // A calibration's parents cannot loop, but a bound costs nothing.
+        while let Some(p) = parent_of[k].filter(|_| d <= parent_of.len()) {
+            k = p;
+            d += 1;
+        }
+        d
+    };
+    let mut order: Vec<usize> = (0..clusters.len()).collect();
+    order.sort_by_key(|&k| depth(k));
+    (parent_of, order)
+}
+
 /// Tracks each body segment's pose from its cluster of virtual markers (see
 /// the [module docs](super)): markers ride the surface within a topology
 /// segment, the cluster is registered onto each rebuilt mesh, and the pose
@@ -758,24 +779,7 @@ pub fn track_segments(
         }
     }
     // Parents first: a cluster's pin reads its parent's pose of this frame.
-    let parent_of: Vec<Option<usize>> = state
-        .clusters
-        .iter()
-        .map(|c| state.clusters.iter().position(|p| p.child == c.joint))
-        .collect();
-    let depth = |mut k: usize| {
-        let mut d = 0;
-        while let Some(p) = parent_of[k] {
-            k = p;
-            d += 1;
-            if d > parent_of.len() {
-                break;
-            }
-        }
-        d
-    };
-    let mut order: Vec<usize> = (0..state.clusters.len()).collect();
-    order.sort_by_key(|&k| depth(k));
+    let (parent_of, order) = parents_first(&state.clusters);
     for k in order {
         let parent_pose = match parent_of[k] {
             Some(p) => state.clusters[p].history.first().copied(),
@@ -793,7 +797,6 @@ pub fn track_segments(
         };
         match refit(cluster, body_size, run) {
             Some(fit) => {
-                // Rebuilt every frame, nothing else sees a limb slide along itself.
                 // In a run of meshes rebuilt every frame nothing else sees a
                 // limb slide along itself: it keeps the offset along its bone
                 // from its parent that the last frame outside the run had.

@@ -32,9 +32,9 @@ pub const TRUNK_MARKERS: usize = 60;
 
 /// A trunk part's reach about the line between two of its roots, as a share
 /// of their distance (times [`ClusterSettings::max_radii`]): the shoulder
-/// girdle's and the pelvis's depth. Of 0.4, 0.6 and 0.8 on the every-frame
-/// takes, 0.8 carried the roots best; at 0.4 the pelvis got too few markers
-/// and was lost (`docs/accuracy-report.md`).
+/// girdle's and the pelvis's depth. Of 0.4, 0.6 and 0.8 on CesiumMan's
+/// noiseless every-frame take, 0.8 carried the roots best; at 0.4 the
+/// pelvis got too few markers and was lost (`docs/accuracy-report.md`).
 pub const TRUNK_RADIUS_SHARE: f32 = 0.8;
 
 /// The groups of `roots` (frame-0 positions) that make the trunk's parts:

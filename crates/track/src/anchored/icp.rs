@@ -138,8 +138,7 @@ pub fn fit_patch(
                 continue;
             }
             let w = (1.0 - u * u).powi(2);
-            let arm = (s - c).cross(n_q) / lever;
-            let row = [arm.x, arm.y, arm.z, n_q.x, n_q.y, n_q.z];
+            let row = plane_row(s, n_q, c, lever);
             for i in 0..6 {
                 g[i] += w * row[i] * r;
                 for j in 0..6 {
@@ -221,6 +220,23 @@ pub fn fit_patch(
 /// vertex noise of a reconstruction averages out and the limb's shape stays.
 const SMOOTHING_SHARE: f32 = 0.35;
 
+/// One row of the point-to-plane linearisation, `[(p − c) × n / lever, n]`:
+/// a small turn (as an arc at `lever`) and shift about `centre` move `point`
+/// along its unit `normal` by the row's dot product with them.
+pub(crate) fn plane_row(point: DVec3, normal: DVec3, centre: DVec3, lever: f64) -> [f64; 6] {
+    let arm = (point - centre).cross(normal) / lever;
+    [arm.x, arm.y, arm.z, normal.x, normal.y, normal.z]
+}
+
+/// Adds `row`'s outer product to the normal equations `h`.
+pub(crate) fn add_outer(h: &mut [[f64; 6]; 6], row: &[f64; 6]) {
+    for i in 0..6 {
+        for j in 0..6 {
+            h[i][j] += row[i] * row[j];
+        }
+    }
+}
+
 /// How much of a patch's least-seen rigid motion (about `centre`) damping of
 /// weight `damping` per point decides, 0..1: `λ / (μ + λ)` for the smallest
 /// eigenvalue `μ` of the point-to-plane normal equations and the damping's
@@ -249,13 +265,7 @@ pub fn patch_unseen(source: &[(Vec3, Vec3)], centre: Vec3, lever: f32, damping: 
         if n == DVec3::ZERO {
             continue;
         }
-        let arm = (p.as_dvec3() - c).cross(n) / lever_f64;
-        let row = [arm.x, arm.y, arm.z, n.x, n.y, n.z];
-        for i in 0..6 {
-            for j in 0..6 {
-                h[i][j] += row[i] * row[j];
-            }
-        }
+        add_outer(&mut h, &plane_row(p.as_dvec3(), n, c, lever_f64));
         count += 1.0;
     }
     let lambda = damping * count;

@@ -53,6 +53,7 @@ pub use history::{
 };
 pub use hold::{PairShape, lost_side, skeleton_strain, worth_holding};
 pub use icp::{IcpFit, IcpSettings, IcpTarget, fit_patch};
+pub(crate) use icp::{add_outer, plane_row};
 pub use origin::AnchorOrigin;
 pub(crate) use snap::in_rebuilt_run;
 pub(crate) use snap::triangle_edges;

@@ -3,6 +3,7 @@
 
 use glam::{DQuat, DVec3, Vec3};
 
+use crate::anchored::{add_outer, plane_row};
 use crate::geometry::{RigidMotion, SymmetricEigen, fit_rigid_weighted, solve_symmetric};
 
 /// A robust fit of a marker cluster's frame-0 layout onto its current positions.
@@ -177,14 +178,7 @@ pub fn predict_seen_step(
         .max(1e-9);
     let mut h = [[0.0f64; 6]; 6];
     for &(p, n) in surface {
-        let n = n.as_dvec3();
-        let arm = (p.as_dvec3() - c).cross(n) / lever;
-        let row = [arm.x, arm.y, arm.z, n.x, n.y, n.z];
-        for (i, hi) in h.iter_mut().enumerate() {
-            for (j, hij) in hi.iter_mut().enumerate() {
-                *hij += row[i] * row[j];
-            }
-        }
+        add_outer(&mut h, &plane_row(p.as_dvec3(), n.as_dvec3(), c, lever));
     }
     let mut turn = newest.rotation * previous.rotation.inverse();
     if turn.w < 0.0 {

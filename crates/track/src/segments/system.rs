@@ -195,9 +195,36 @@ pub(super) fn frame0_joints(
     out
 }
 
+/// Each of `vertices` as a surface location: a corner of the first triangle
+/// that has it (none for a vertex no triangle uses).
+pub(super) fn corner_locations(
+    triangles: &[[u32; 3]],
+    vertices: impl IntoIterator<Item = u32>,
+) -> HashMap<u32, SurfaceLocation> {
+    let mut wanted: HashMap<u32, Option<SurfaceLocation>> =
+        vertices.into_iter().map(|v| (v, None)).collect();
+    for (t, tri) in triangles.iter().enumerate() {
+        for (k, v) in tri.iter().enumerate() {
+            if let Some(slot @ None) = wanted.get_mut(v) {
+                let mut barycentric = Vec3::ZERO;
+                barycentric[k] = 1.0;
+                *slot = Some(SurfaceLocation {
+                    triangle: t as u32,
+                    barycentric,
+                });
+            }
+        }
+    }
+    wanted
+        .into_iter()
+        .filter_map(|(v, at)| Some((v, at?)))
+        .collect()
+}
+
 /// Chooses every segment's markers on frame 0.
 fn build_clusters(
     mesh: &MeshFrame,
+    normals: &[Vec3],
     joints: &JointQuery<'_, '_>,
     pairs: &Query<&PointPair>,
     settings: &ClusterSettings,
@@ -228,36 +255,8 @@ fn build_clusters(
     }
     segments.sort_by_key(|s| s.0);
     let bones: Vec<Bone> = segments.iter().map(|s| s.3).collect();
-    let normals = vertex_normals(&mesh.positions, &mesh.triangles);
-    let chosen = choose_markers(&mesh.positions, &normals, &bones, settings);
-    // Each vertex as a surface location: a corner of one of its triangles.
-    let mut corner: HashMap<u32, SurfaceLocation> = chosen
-        .iter()
-        .flatten()
-        .map(|&v| {
-            (
-                v,
-                SurfaceLocation {
-                    triangle: u32::MAX,
-                    barycentric: Vec3::ZERO,
-                },
-            )
-        })
-        .collect();
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        for (k, v) in tri.iter().enumerate() {
-            if let Some(slot) = corner.get_mut(v)
-                && slot.triangle == u32::MAX
-            {
-                let mut w = Vec3::ZERO;
-                w[k] = 1.0;
-                *slot = SurfaceLocation {
-                    triangle: t as u32,
-                    barycentric: w,
-                };
-            }
-        }
-    }
+    let chosen = choose_markers(&mesh.positions, normals, &bones, settings);
+    let corner = corner_locations(&mesh.triangles, chosen.iter().flatten().copied());
     let name = |e: Entity| joints.get(e).map_or("?", |j| j.1.name.as_str());
     for ((_, joint, child, _), vertices) in segments.iter().zip(&chosen) {
         if vertices.is_empty() {
@@ -285,16 +284,12 @@ fn build_clusters(
             let markers: Vec<Marker> = vertices
                 .iter()
                 .filter_map(|v| {
-                    let location = *corner.get(v).filter(|l| l.triangle != u32::MAX)?;
-                    let p = mesh.positions[*v as usize];
-                    Some(Marker {
-                        location: Some(location),
-                        layout0: p,
-                        normal0: normals[*v as usize],
-                        current: p,
-                        local_sum: Vec3::ZERO,
-                        local_count: 0,
-                    })
+                    let location = *corner.get(v)?;
+                    Some(Marker::at(
+                        location,
+                        mesh.positions[*v as usize],
+                        normals[*v as usize],
+                    ))
                 })
                 .collect();
             let centroid0 =
@@ -695,9 +690,18 @@ pub fn track_segments(
     if t == 0 {
         let body_size = BodySize::of(mesh).0;
         let cluster_settings = state.settings;
-        state.clusters = build_clusters(mesh, &joints, &pairs, &cluster_settings, body_size);
+        let normals = vertex_normals(&mesh.positions, &mesh.triangles);
+        state.clusters = build_clusters(
+            mesh,
+            &normals,
+            &joints,
+            &pairs,
+            &cluster_settings,
+            body_size,
+        );
         state.trunks = build_trunks(
             mesh,
+            &normals,
             &joints,
             &pairs,
             &state.clusters,

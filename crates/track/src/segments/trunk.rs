@@ -21,10 +21,10 @@
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
-use voltrack_core::{MeshFrame, PointPair, SurfaceLocation};
+use voltrack_core::{MeshFrame, PointPair};
 
-use super::cluster::{Bone, ClusterSettings, choose_markers, farthest_points, vertex_normals};
-use super::system::{Cluster, JointQuery, Marker, PoseRecord, frame0_joints};
+use super::cluster::{Bone, ClusterSettings, choose_markers, farthest_points};
+use super::system::{Cluster, JointQuery, Marker, PoseRecord, corner_locations, frame0_joints};
 use crate::geometry::RigidMotion;
 
 /// Markers per trunk part.
@@ -84,6 +84,7 @@ pub fn group_roots(roots: &[Vec3]) -> Vec<(Vec<usize>, Vec<(usize, usize)>)> {
 /// with fewer than two roots, or where too few vertices qualify.
 pub(super) fn build_trunks(
     mesh: &MeshFrame,
+    normals: &[Vec3],
     joints: &JointQuery<'_, '_>,
     pairs: &Query<&PointPair>,
     clusters: &[Cluster],
@@ -97,12 +98,11 @@ pub(super) fn build_trunks(
         .filter_map(|c| frame0.get(&c.joint).map(|f| (c.joint, f.0)))
         .collect();
     let positions: Vec<Vec3> = roots.iter().map(|r| r.1).collect();
-    let normals = vertex_normals(&mesh.positions, &mesh.triangles);
     group_roots(&positions)
         .into_iter()
         .filter_map(|(members, links)| {
             let part = trunk_part(
-                mesh, &normals, &positions, &links, clusters, settings, body_size,
+                mesh, normals, &positions, &links, clusters, settings, body_size,
             )?;
             tracing::debug!(
                 "trunk part of {} roots: {} markers",
@@ -155,10 +155,11 @@ fn trunk_part(
         .collect();
     let seed = members.iter().sum::<Vec3>() / members.len().max(1) as f32;
     let vertices = farthest_points(&mesh.positions, &found, TRUNK_MARKERS, seed);
+    let corner = corner_locations(&mesh.triangles, vertices.iter().copied());
     let markers: Vec<Marker> = vertices
         .iter()
         .filter_map(|&v| {
-            let location = corner_location(mesh, v)?;
+            let location = *corner.get(&v)?;
             Some(Marker::at(
                 location,
                 mesh.positions[v as usize],
@@ -182,19 +183,6 @@ fn trunk_part(
         fit: None,
         record: PoseRecord::default(),
         held_gap: 0.0,
-    })
-}
-
-/// Vertex `v` as a surface location: a corner of its first triangle.
-fn corner_location(mesh: &MeshFrame, v: u32) -> Option<SurfaceLocation> {
-    mesh.triangles.iter().enumerate().find_map(|(t, tri)| {
-        let k = tri.iter().position(|&c| c == v)?;
-        let mut barycentric = Vec3::ZERO;
-        barycentric[k] = 1.0;
-        Some(SurfaceLocation {
-            triangle: t as u32,
-            barycentric,
-        })
     })
 }
 

@@ -153,6 +153,28 @@ pub struct SegmentClusters {
 /// Registration rounds of a cluster onto a rebuilt mesh.
 const REGISTRATION_ROUNDS: usize = 6;
 
+/// Registration rounds onto a mesh rebuilt after one frame (see
+/// [`registration_rounds`]).
+const SINGLE_FRAME_REGISTRATION_ROUNDS: usize = 10;
+
+/// How many rounds a cluster's registration takes: more after a mesh that
+/// lived one frame. There no marker rode a surface, the prediction is the
+/// poses' own last steps, and it lags a fast limb (on CesiumMan's walk
+/// rebuilt every frame the left knee moves 28–50 mm a frame at the start);
+/// six rounds of shrinking gates stop before the fit has caught up. The
+/// same gates (2.5 % of body size down to 1 %) spread over ten rounds
+/// lowered most joints' errors on the every-frame takes; after a segment
+/// with per-vertex history the prediction is close, and ten did a little
+/// worse there (`docs/accuracy-report.md`).
+#[must_use]
+fn registration_rounds(from_last: bool) -> usize {
+    if from_last {
+        SINGLE_FRAME_REGISTRATION_ROUNDS
+    } else {
+        REGISTRATION_ROUNDS
+    }
+}
+
 /// Robust reweighting rounds of a pose fit.
 const FIT_ROUNDS: usize = 4;
 
@@ -351,13 +373,21 @@ fn register(
         })
         .collect();
     let predicted = cluster_prediction(cluster, run);
-    let mut best = registration(predicted, &starts, &cluster.markers, surface, body_size);
+    let rounds = registration_rounds(from_last);
+    let mut best = registration(
+        predicted,
+        &starts,
+        &cluster.markers,
+        surface,
+        body_size,
+        rounds,
+    );
     // The prediction is trusted unless its registration lost markers that
     // the last pose's keeps: along a limb both keep most markers, and the
     // prediction knows better where the limb went.
     let kept = |snaps: &[Option<NormalSnap>]| snaps.iter().flatten().count();
     if cluster.history.len() > 1 && kept(&best) < cluster.markers.len() * 4 / 5 {
-        let still = registration(last, &starts, &cluster.markers, surface, body_size);
+        let still = registration(last, &starts, &cluster.markers, surface, body_size, rounds);
         if kept(&still) * 4 > kept(&best) * 5 {
             best = still;
         }
@@ -509,6 +539,7 @@ fn restart_about_axis(
             &cluster.markers,
             surface,
             body_size,
+            REGISTRATION_ROUNDS,
         );
         if let Some((kept, fit)) = snapped_fit(starts, &snaps, body_size)
             && kept * 20 >= kept_best * 19
@@ -520,20 +551,22 @@ fn restart_about_axis(
     chosen
 }
 
-/// Registers the markers (at `starts`, frame-0 space) from `pose`; see
-/// [`register`]. Each marker's last snap, `None` where none passed the gate.
+/// Registers the markers (at `starts`, frame-0 space) from `pose` in
+/// `rounds` rounds; see [`register`]. Each marker's last snap, `None` where
+/// none passed the gate.
 fn registration(
     mut pose: RigidMotion,
     starts: &[Vec3],
     markers: &[Marker],
     surface: &Surface<'_>,
     body_size: f32,
+    rounds: usize,
 ) -> Vec<Option<NormalSnap>> {
     let search = 0.015 * body_size;
     let mut snaps = vec![None; starts.len()];
-    for round in 0..REGISTRATION_ROUNDS {
+    for round in 0..rounds {
         // From 2.5 % of body size down to 1 %, geometrically.
-        let share = round as f32 / (REGISTRATION_ROUNDS - 1).max(1) as f32;
+        let share = round as f32 / (rounds.max(2) - 1) as f32;
         let gate = body_size * 0.025 * (0.01f32 / 0.025).powf(share);
         for ((slot, &start), marker) in snaps.iter_mut().zip(starts).zip(markers) {
             *slot = surface
@@ -545,7 +578,7 @@ fn registration(
                 )
                 .filter(|s| s.distance <= gate && s.normal_cos >= 0.5);
         }
-        if round + 1 == REGISTRATION_ROUNDS {
+        if round + 1 == rounds {
             break;
         }
         let (from, to): (Vec<Vec3>, Vec<Vec3>) = starts
@@ -1041,6 +1074,44 @@ mod tests {
     }
 
     #[test]
+    fn a_registration_after_a_single_frame_mesh_catches_up_with_a_swing() {
+        let markers = flat_limb_markers();
+        let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
+        // The limb has not moved; the prediction lags a swing about its
+        // upper end by 8° (28 mm at its lower end), as a pose's last step
+        // lags a fast limb on a mesh rebuilt every frame.
+        let (rebuilt, index) = rebuilt_flat_limb();
+        let surface = Surface {
+            mesh: &rebuilt,
+            index: &index,
+        };
+        let predicted = RigidMotion::about(
+            DVec3::new(0.0, 0.2, 0.0),
+            DQuat::from_rotation_z(8f64.to_radians()),
+            DVec3::ZERO,
+        );
+        let body_size = 1.75;
+        let off = |rounds: usize| {
+            let snaps = registration(predicted, &starts, &markers, &surface, body_size, rounds);
+            let (_, fit) = snapped_fit(&starts, &snaps, body_size).unwrap();
+            starts
+                .iter()
+                .map(|&p| fit.motion.apply(p).distance(p))
+                .fold(0.0f32, f32::max)
+        };
+        let (after_segment, after_single) = (
+            off(registration_rounds(false)),
+            off(registration_rounds(true)),
+        );
+        // Six rounds stop 4 mm short at the worst marker; ten come within 2.
+        assert!(after_segment > 0.003, "six rounds: {after_segment}");
+        assert!(
+            after_single < 0.6 * after_segment,
+            "ten rounds: {after_single}, six: {after_segment}"
+        );
+    }
+
+    #[test]
     fn a_registration_far_off_about_the_limb_is_started_again_about_the_bone() {
         let markers = flat_limb_markers();
         let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
@@ -1058,7 +1129,14 @@ mod tests {
         };
         // From there the registration settles turned: the flat limb fits
         // there too, a little worse.
-        let plain = registration(predicted, &starts, &markers, &surface, body_size);
+        let plain = registration(
+            predicted,
+            &starts,
+            &markers,
+            &surface,
+            body_size,
+            REGISTRATION_ROUNDS,
+        );
         assert!(angle(&plain) > 10.0, "{}", angle(&plain));
         let cluster = limb_cluster(markers.clone(), predicted);
         let again = restart_about_axis(&cluster, &starts, predicted, plain, &surface, body_size);

@@ -75,6 +75,9 @@ pub struct AnchorState {
     /// where transfers take their corrections less a deadband (see
     /// [`deadband`](super::deadband)).
     pub last_rebuild_single: bool,
+    /// Whether this frame's transfers were in a run of meshes rebuilt every
+    /// frame (as the deadband's test); the Centroid stage weighs the pairs by it.
+    pub in_run: bool,
 }
 
 /// Whether this frame's transfers are in a run of meshes rebuilt every
@@ -298,6 +301,7 @@ pub fn anchored_snap(
             !same_topology,
             history.frames().len(),
         );
+    state.in_run = in_run;
     let transfer = TransferSettings::for_body(body.0);
     let scale = ConfidenceScale::for_body(body.0);
     // Within a segment the index is needed only to carry a point or to put

@@ -17,7 +17,15 @@
 //! poses' have independent errors (a pair's two points against a cluster of
 //! dozens; soft skin near the joint against a rigid layout along the bone),
 //! so the centre is their confidence-weighted mean; on the capture-like
-//! walks the mean is a third more accurate than either alone. The rotation
+//! walks the mean is a third more accurate than either alone. The pairs
+//! weigh by their transfers' confidence, but in a run of meshes rebuilt
+//! every frame by their reported confidence, drift included (at least
+//! [`RUN_PAIR_WEIGHT_FLOOR`] of the other): there a point that slid far
+//! along a limb still fits well (on CesiumMan's every-frame walk a knee's
+//! points were 190 mm off at 0.98), and its drift confidence is what says
+//! so. Elsewhere the reference patches pull a drifted point back, and the
+//! drift confidence flags many sound points (half of CesiumMan's at seg 5),
+//! whose pairs would then give way to the poses. The rotation
 //! is then the joint's own segment's pose (its parent's for an end joint).
 //! Joints without a pose on either side keep the pair model.
 //!
@@ -46,7 +54,7 @@ use voltrack_core::{
     SequenceClock, TrackPlugin, TrackSettings, TrackSystems,
 };
 
-use crate::anchored::{BodySize, falloff};
+use crate::anchored::{AnchorState, BodySize, falloff};
 
 /// Relative bone-length change that halves a joint's confidence.
 const BONE_LENGTH_TOLERANCE: f32 = 0.1;
@@ -63,6 +71,12 @@ pub const POSE_DEPARTURE_TOLERANCE: f32 = 0.03;
 pub fn pose_lost(departure: f32, body_size: f32) -> bool {
     rotation_share(falloff(departure / (POSE_DEPARTURE_TOLERANCE * body_size))) <= 0.0
 }
+
+/// The least share of a pair's transfer confidence that weighs it in its
+/// centre in a run of meshes rebuilt every frame, where it is otherwise
+/// weighed by its reported confidence, drift included (see
+/// [`offset_centroid`]).
+pub const RUN_PAIR_WEIGHT_FLOOR: f32 = 0.25;
 
 /// Distance between the pairs' and the segments' estimates of a centre, as
 /// a share of body size, that halves the joint's confidence (35 mm at 1.75 m).
@@ -115,8 +129,10 @@ pub fn offset_centroid(
     pairs: Query<&PointPair>,
     segment_poses: Query<&SegmentPose>,
     body: Option<Res<BodySize>>,
+    anchors: Option<Res<AnchorState>>,
 ) {
     let body = body.as_deref().copied().filter(|b| b.0 > 0.0);
+    let in_run = anchors.is_some_and(|a| a.in_run);
     let first = clock.frames_loaded <= 1;
     let mut poses: HashMap<Entity, Pose> = HashMap::new();
     let mut parent_of: HashMap<Entity, Entity> = HashMap::new();
@@ -238,7 +254,12 @@ pub fn offset_centroid(
                     }
                     (q, _) => q.map(|(q, _)| q),
                 };
-                let (w_pair, w_pose) = (pose.confidence.max(1e-3), confidence.max(1e-3));
+                let w_pair = if in_run {
+                    pose.reported.max(RUN_PAIR_WEIGHT_FLOOR * pose.confidence)
+                } else {
+                    pose.confidence
+                };
+                let (w_pair, w_pose) = (w_pair.max(1e-3), confidence.max(1e-3));
                 let mean = (position * w_pair + carried_position * w_pose) / (w_pair + w_pose);
                 let disagreement = position.distance(carried_position);
                 let agreement = body.map_or(1.0, |b| {
@@ -523,6 +544,40 @@ mod tests {
         arm.frame(shift);
         let shoulder = arm.joint(arm.shoulder).position;
         assert!(shoulder.distance(SHOULDER + shift) < 1e-4, "{shoulder}");
+    }
+
+    #[test]
+    fn in_a_run_of_single_frame_meshes_a_pair_that_may_have_drifted_weighs_less() {
+        let mut arm = Arm::new();
+        arm.schedule.run(&mut arm.world);
+        // The pairs say the arm moved 2 cm along x, the upper arm's pose 4
+        // cm; the pairs' fits look sound, but their points may have drifted
+        // where their registrations were blind (drift confidence 0.1).
+        let pose = pose_about(SHOULDER, Quat::IDENTITY, Vec3::new(0.04, 0.0, 0.0));
+        arm.world.entity_mut(arm.shoulder).insert(pose);
+        let shift = Vec3::new(0.02, 0.0, 0.0);
+        let centre = |arm: &mut Arm, in_run: bool| {
+            arm.world.insert_resource(AnchorState {
+                in_run,
+                ..AnchorState::default()
+            });
+            for pair in arm.pairs {
+                let mut pair = arm.world.get_mut::<PointPair>(pair).unwrap();
+                pair.a.drift_confidence = 0.1;
+                pair.b.drift_confidence = 0.1;
+            }
+            arm.frame(shift);
+            arm.joint(arm.shoulder).position
+        };
+        // Outside a run the drift weighs nothing: the plain mean.
+        let outside = centre(&mut arm, false);
+        let mean = (SHOULDER + shift + pose.apply(SHOULDER)) / 2.0;
+        assert!(outside.distance(mean) < 1e-5, "{outside}");
+        // In a run the pairs weigh a quarter of their fits' confidence
+        // (the floor over their drift of a tenth): 0.25 against the pose's 1.
+        let inside = centre(&mut arm, true);
+        let weighted = (0.25 * (SHOULDER + shift) + pose.apply(SHOULDER)) / 1.25;
+        assert!(inside.distance(weighted) < 1e-5, "{inside}");
     }
 
     #[test]

@@ -896,6 +896,13 @@ mod tests {
 
     /// The flat limb rebuilt with other rings and sectors (it has not
     /// moved), and its index.
+    /// [`flat_limb_markers`] and their frame-0 layout, where a registration starts.
+    fn flat_limb_markers_and_starts() -> (Vec<Marker>, Vec<Vec3>) {
+        let markers = flat_limb_markers();
+        let starts = markers.iter().map(|m| m.layout0).collect();
+        (markers, starts)
+    }
+
     fn rebuilt_flat_limb() -> (MeshFrame, TriangleBvh) {
         let rebuilt = flat_limb(53, 41, 0.05);
         let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
@@ -1075,8 +1082,7 @@ mod tests {
 
     #[test]
     fn a_registration_after_a_single_frame_mesh_catches_up_with_a_swing() {
-        let markers = flat_limb_markers();
-        let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
+        let (markers, starts) = flat_limb_markers_and_starts();
         // The limb has not moved; the prediction lags a swing about its
         // upper end by 8° (28 mm at its lower end), as a pose's last step
         // lags a fast limb on a mesh rebuilt every frame.
@@ -1113,8 +1119,7 @@ mod tests {
 
     #[test]
     fn a_registration_far_off_about_the_limb_is_started_again_about_the_bone() {
-        let markers = flat_limb_markers();
-        let starts: Vec<Vec3> = markers.iter().map(|m| m.layout0).collect();
+        let (markers, starts) = flat_limb_markers_and_starts();
         // The limb has not moved, but the prediction is 30° off about it.
         let (rebuilt, index) = rebuilt_flat_limb();
         let surface = Surface {

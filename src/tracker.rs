@@ -9,7 +9,7 @@ use voltrack_io::{Calibration, FrameSource, LoadPlugin};
 use voltrack_spatial::{BvhIndexPlugin, ClosestPointSnapPlugin};
 use voltrack_track::{
     AnchoredSnapPlugin, MidpointCentroidPlugin, OffsetCentroidPlugin, PaperProjectionPlugin,
-    SegmentPosePlugin, SegmentRepairPlugin,
+    PointModelPlugin, SegmentPosePlugin, SegmentRepairPlugin,
 };
 
 /// A tracking method: which plugins fill the Snap, Project and Centroid stages.
@@ -169,6 +169,7 @@ impl TrackerBuilder {
                     pipeline.add_plugin(AnchoredSnapPlugin);
                     pipeline.add_plugin(SegmentPosePlugin);
                     pipeline.add_plugin(SegmentRepairPlugin);
+                    pipeline.add_plugin(PointModelPlugin);
                 }
                 Method::Paper => {
                     pipeline.add_plugin(ClosestPointSnapPlugin);

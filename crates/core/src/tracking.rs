@@ -82,6 +82,10 @@ pub struct TrackedPoint {
     /// Whether [`reported_confidence`](Self::reported_confidence) is below
     /// the confidence threshold on this frame.
     pub flagged: bool,
+    /// Where the outputs put the point on this frame when a later stage
+    /// refines `current` without moving what the tracker carries on (see
+    /// [`reported_position`](Self::reported_position)); `None`: at `current`.
+    pub refined: Option<Vec3>,
 }
 
 impl Default for TrackedPoint {
@@ -98,6 +102,7 @@ impl Default for TrackedPoint {
             drift_confidence: 1.0,
             jump_confidence: 1.0,
             flagged: false,
+            refined: None,
         }
     }
 }
@@ -111,6 +116,13 @@ impl TrackedPoint {
         self.confidence
             .min(self.drift_confidence)
             .min(self.jump_confidence)
+    }
+
+    /// The position written out: [`refined`](Self::refined) where a stage
+    /// set it on this frame, else [`current`](Self::current).
+    #[must_use]
+    pub fn reported_position(&self) -> Vec3 {
+        self.refined.unwrap_or(self.current)
     }
 
     /// a(t) = v(t) − v(t−1).

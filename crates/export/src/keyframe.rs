@@ -30,7 +30,7 @@ pub fn record_keyframes(
         keys.0.push(PairKeyframe {
             frame,
             time_s: clock.time_s,
-            positions: [pair.a.current, pair.b.current],
+            positions: [pair.a.reported_position(), pair.b.reported_position()],
             snap_distances: [pair.a.snap_distance, pair.b.snap_distance],
             confidences: [pair.a.reported_confidence(), pair.b.reported_confidence()],
             flagged: [pair.a.flagged, pair.b.flagged],

@@ -24,4 +24,4 @@ pub use paper::{
     MidpointCentroidPlugin, PaperProjectionPlugin, centroid_of_midpoints, paper_kinematics,
     project_constant_acceleration,
 };
-pub use segments::{SegmentPosePlugin, SegmentRepairPlugin};
+pub use segments::{PointModelPlugin, SegmentPosePlugin, SegmentRepairPlugin};

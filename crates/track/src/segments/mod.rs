@@ -44,6 +44,9 @@
 //!
 //! - At a rebuild, a pair point that the transfer threw far from where the
 //!   segments beside its joint carry it is put back there ([`repair`]).
+//! - After the take's first seconds, each pair point is written out blended
+//!   with a model of it in its joint's pose space, learnt over those seconds
+//!   ([`point_model`]).
 //!
 //! The pose is written to the segment's proximal joint as a
 //! [`voltrack_core::SegmentPose`]; the anchored Centroid stage carries each
@@ -59,6 +62,7 @@
 //! ```
 
 pub mod cluster;
+pub mod point_model;
 pub mod pose;
 pub mod repair;
 mod system;
@@ -116,6 +120,38 @@ impl TrackPlugin for SegmentRepairPlugin {
             repair::repair_jumps
                 .in_set(TrackSystems::Snap)
                 .after(track_segments),
+        );
+    }
+}
+
+/// Pair points written out blended with a pose-space model of each, learnt
+/// over the take's first seconds: [`point_model::refine_points`] in the Snap
+/// stage, after [`track_segments`] and [`repair::repair_jumps`] (add
+/// [`SegmentPosePlugin`] too).
+///
+/// ```
+/// use voltrack_core::{Pipeline, TrackPlugin};
+/// use voltrack_track::segments::{PointModelPlugin, SegmentPosePlugin};
+/// use voltrack_track::segments::point_model::PointModels;
+///
+/// let mut pipeline = Pipeline::new();
+/// SegmentPosePlugin.build(&mut pipeline);
+/// PointModelPlugin.build(&mut pipeline);
+/// assert!(pipeline.world_mut().contains_resource::<PointModels>());
+/// ```
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PointModelPlugin;
+
+impl TrackPlugin for PointModelPlugin {
+    fn build(&self, pipeline: &mut Pipeline) {
+        pipeline
+            .world_mut()
+            .init_resource::<point_model::PointModels>();
+        pipeline.add_systems(
+            point_model::refine_points
+                .in_set(TrackSystems::Snap)
+                .after(track_segments)
+                .after(repair::repair_jumps),
         );
     }
 }

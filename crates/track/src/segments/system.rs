@@ -148,6 +148,17 @@ pub struct SegmentClusters {
     last_rebuild_single: bool,
     /// The trunk's parts (see [`super::trunk`]), each with the root joints it carries.
     trunks: Vec<(Cluster, Vec<Entity>)>,
+    /// This frame's pose of the trunk part that carries each root joint.
+    trunk_poses: HashMap<Entity, RigidMotion>,
+}
+
+impl SegmentClusters {
+    /// This frame's pose (since frame 0) of the trunk part that carries the
+    /// root joint `root` (a calibrated joint without a parent), if it has one.
+    #[must_use]
+    pub fn trunk_pose(&self, root: Entity) -> Option<RigidMotion> {
+        self.trunk_poses.get(&root).copied()
+    }
 }
 
 /// Registration rounds of a cluster onto a rebuilt mesh.
@@ -815,6 +826,7 @@ pub fn track_segments(
             }
         }
     }
+    state.trunk_poses.clone_from(&trunk_pose);
     // Parents first: a cluster's pin reads its parent's pose of this frame.
     let (parent_of, order) = parents_first(&state.clusters);
     for k in order {

@@ -27,21 +27,12 @@
 //! of body size (one of them is lost), or at joints without a pose and a
 //! parent's pose.
 //!
-//! ```
-//! use voltrack_core::{Pipeline, TrackPlugin};
-//! use voltrack_track::segments::{PointModelPlugin, SegmentPosePlugin};
-//! use voltrack_track::segments::point_model::PointModels;
-//!
-//! let mut pipeline = Pipeline::new();
-//! SegmentPosePlugin.build(&mut pipeline);
-//! PointModelPlugin.build(&mut pipeline);
-//! assert!(pipeline.world_mut().contains_resource::<PointModels>());
-//! ```
+//! [`super::PointModelPlugin`] adds it to a pipeline.
 
 use std::collections::HashMap;
 
 use bevy_ecs::prelude::*;
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use voltrack_core::{PairOf, PairSide, ParentJoint, PointPair, SegmentPose, SequenceClock};
 
 use super::system::SegmentClusters;
@@ -76,17 +67,9 @@ fn features(r: Vec3) -> [f64; FEATURES] {
     [1.0, x, y, z, x * x, y * y, z * z, x * y, x * z, y * z]
 }
 
-/// A segment's or trunk part's pose since frame 0: a frame-0 point `x0` is
-/// at `rotation * x0 + translation`.
-#[derive(Debug, Clone, Copy)]
-struct Frame {
-    rotation: Quat,
-    translation: Vec3,
-}
-
 /// The joint's rotation: the child segment's pose relative to its parent's,
 /// as a rotation vector (radians).
-fn joint_rotation(own: &Frame, parent: &Frame) -> Vec3 {
+fn joint_rotation(own: &SegmentPose, parent: &SegmentPose) -> Vec3 {
     (parent.rotation.inverse() * own.rotation).to_scaled_axis()
 }
 
@@ -187,22 +170,19 @@ pub fn refine_points(
     let learning = clock.time_s <= LEARN_SECONDS;
     let agreement = body.map_or(0.0, |b| AGREEMENT * b.0);
     for (entity, mut pair, of) in &mut pairs {
-        let frame = |p: &SegmentPose| Frame {
-            rotation: p.rotation,
-            translation: p.translation,
-        };
         let carried = joints.get(of.0).ok().and_then(|(own, parent)| {
             let parent = match parent {
-                Some(parent) => frame(poses.get(parent.0).ok()?),
+                Some(parent) => *poses.get(parent.0).ok()?,
                 None => {
                     let trunk = clusters.as_ref()?.trunk_pose(of.0)?;
-                    Frame {
+                    SegmentPose {
                         rotation: trunk.rotation_f32(),
                         translation: trunk.translation.as_vec3(),
+                        ..SegmentPose::IDENTITY
                     }
                 }
             };
-            Some((frame(own?), parent))
+            Some((*own?, parent))
         });
         for side in PairSide::BOTH {
             let point = pair.get_mut(side);

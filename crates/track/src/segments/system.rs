@@ -906,8 +906,6 @@ mod tests {
             .collect()
     }
 
-    /// The flat limb rebuilt with other rings and sectors (it has not
-    /// moved), and its index.
     /// [`flat_limb_markers`] and their frame-0 layout, where a registration starts.
     fn flat_limb_markers_and_starts() -> (Vec<Marker>, Vec<Vec3>) {
         let markers = flat_limb_markers();
@@ -915,6 +913,8 @@ mod tests {
         (markers, starts)
     }
 
+    /// The flat limb rebuilt with other rings and sectors (it has not
+    /// moved), and its index.
     fn rebuilt_flat_limb() -> (MeshFrame, TriangleBvh) {
         let rebuilt = flat_limb(53, 41, 0.05);
         let index = TriangleBvh::build(&rebuilt.positions, &rebuilt.triangles).unwrap();
